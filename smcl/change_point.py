@@ -19,6 +19,8 @@ with far fewer false alarms; ``docs/change_point.md`` gives the measurements beh
 from __future__ import annotations
 
 import functools
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,16 +33,19 @@ __all__ = ["RSST", "ChangeDetector", "ChangePoint", "rsst"]
 
 #: samples scored per chunk in the batch path (bounds its memory to a few tens of MB)
 _CHUNK = 2048
+#: the batch path splits a series into two chunks from twice this many samples (two threads)
+_MIN_CHUNK = 256
 #: relative floor added to eigenvalues before taking logs (rank of noise-free, rank-deficient
 #: windows is then found exactly; 1e-6 of the mean eigenvalue is far below any noise)
 _LOG_FLOOR = 1e-6
 #: the "smcl" structure weight is 0 when the weakest kept eigenvalue is at most 10x the mean
 #: discarded one, 1 from 100x up (log-linear in between)
 _SNR_LOW, _SNR_HIGH = 1.0, 2.0
-#: largest magnitude accepted: squares and Hankel products of larger values overflow float64
-_MAX_ABS = 1e100
 #: share of the noise floor's energy added to the discarded eigenvalues (amplitude ~nu / 3)
 _FLOOR_SHARE = 0.1
+#: what `_stats` returns, and the part of it that `_shape` reads
+_STAT_KEYS = ("mean", "std", "slope", "spread", "silent", "flat")
+_SHAPE_STATS = ("mean", "flat", "silent")
 # ---------------------------------------------------------------------------------- kernels
 def _geometry(config: LearnerConfig) -> tuple[int, int, int, int]:
     """Return ``(w, n, g, L)``: Hankel window, columns, gap and span ``L = w + n - 1``."""
@@ -66,7 +71,14 @@ def _stats(win: np.ndarray, config: LearnerConfig) -> dict[str, np.ndarray]:
     centred = win - mean[:, None]
     var = np.einsum("ij,ij->i", centred, centred) * (1.0 / span)
     u = np.arange(span) - (span - 1) / 2.0
-    steps = np.sort(np.abs(win[:, 1:] - win[:, :-1]), axis=1)
+    # successive differences over the flattened windows (one long loop, not one per window);
+    # the last one of each row straddles two windows: made infinite, it sorts last
+    flat = win.reshape(-1)
+    steps = np.empty_like(flat)
+    np.subtract(flat[1:], flat[:-1], out=steps[:-1])
+    steps = np.abs(steps, out=steps).reshape(win.shape)
+    steps[:, -1] = np.inf
+    steps.sort(axis=1)
     keep = max(1, span - 3)
     return {
         "mean": mean, "std": np.sqrt(var), "slope": centred @ (u / (u @ u)),
@@ -156,39 +168,59 @@ def _hankel_index(span: int, w: int) -> np.ndarray:
     return np.arange(span - w + 1)[:, None] + np.arange(w)[None, :]
 
 
-def _outside_both(past: dict, future: dict, paper: bool) -> tuple[np.ndarray, np.ndarray]:
+def _outside_both(vec_b: np.ndarray, lb: np.ndarray, vec_a: np.ndarray, la: np.ndarray,
+                  paper: bool) -> tuple[np.ndarray, np.ndarray]:
     """Eq. 3, ``mean_i (1 - cos theta_i)``, for the future against the past and back.
 
-    ``cos theta_i`` is the norm of the projection of a kept direction onto the span of the
-    other window's first ``r`` directions: ``r = l_B`` for the future against the past in the
-    paper's reading; ``r`` equal to the rank of the side being projected (at least 1, and 0 for
-    a window that spans nothing) in ours. A side with rank 0 gives 0 (nothing to compare).
+    Rows are pairs of a past (B) and a future (A) window that both span something (``lb``,
+    ``la`` >= 1). ``cos theta_i`` is the norm of the projection of a kept direction onto the
+    span of the other window's first ``r`` directions: ``r = l_B`` for the future against the
+    past in the paper's reading; ``r`` equal to the rank of the side being projected in ours
+    (equal ranks).
     """
-    lb, la = past["rank"], future["rank"]
-    proj = np.matmul(past["vec"].transpose(0, 2, 1), future["vec"])  # U_B^T U_A, (m, k, k)
+    proj = np.matmul(vec_b.transpose(0, 2, 1), vec_a)  # U_B^T U_A, (m, k, k): [past j, future i]
     sq = proj * proj
+    at = np.arange(len(la))
     cols = np.arange(sq.shape[-1])
-    ref_a = lb if paper else np.where(lb > 0, np.maximum(la, 1), 0)
-    use_a = (cols < ref_a[:, None]).astype(float)
-    cos_a = np.sqrt(np.minimum((sq * use_a[:, :, None]).sum(axis=1), 1.0))
-    d_a = ((1.0 - cos_a) * (cols < la[:, None])).sum(axis=1) / np.maximum(la, 1)
+    # running sums over the reference directions: cs[:, r - 1] is the squared projection onto
+    # the first r of them (the same additions, in the same order, as a masked sum)
+    cos_a = np.sqrt(np.minimum(np.cumsum(sq, axis=1)[at, (lb if paper else la) - 1], 1.0))
+    d_a = ((1.0 - cos_a) * (cols < la[:, None])).sum(axis=1) / la
     if paper:
         return d_a, d_a
-    ref_b = np.where(la > 0, np.maximum(lb, 1), 0)
-    use_b = (cols < ref_b[:, None]).astype(float)
-    cos_b = np.sqrt(np.minimum((sq * use_b[:, None, :]).sum(axis=2), 1.0))
-    d_b = ((1.0 - cos_b) * (cols < lb[:, None])).sum(axis=1) / np.maximum(lb, 1)
+    cos_b = np.sqrt(np.minimum(np.cumsum(sq, axis=2)[at, :, lb - 1], 1.0))
+    d_b = ((1.0 - cos_b) * (cols < lb[:, None])).sum(axis=1) / lb
     return d_a, d_b
 
 
-def _check_magnitude(arr: np.ndarray, what: str) -> None:
-    """Raise `InputError` for values whose products would overflow (``|x| > 1e100``)."""
-    if arr.size and np.max(np.abs(arr)) > _MAX_ABS:
-        bad = np.argwhere(np.abs(arr) > _MAX_ABS)[0]
-        raise InputError(
-            f"{what} has a value of magnitude above {_MAX_ABS:g} at position "
-            f"{tuple(int(i) for i in bad)}: its square would overflow the Hankel products"
-        )
+def _shape_score(lent_b: dict, rows_b: np.ndarray, lent_a: dict, rows_a: np.ndarray,
+                 config: LearnerConfig) -> np.ndarray:
+    """Return the subspace piece of the score of window pairs.
+
+    Pair ``i`` is the past window ``rows_b[i]`` of the analyses `lent_b` and the future window
+    ``rows_a[i]`` of `lent_a` (``vec``, ``rank``, ``struct`` as from `_shape`).
+
+    ``"smcl"``: ``max(d(A|B), d(B|A))`` times the larger structure weight, 0 when either
+    window spans nothing. ``"paper"``: ``d(A|B)`` against the span of the ``l_B`` past
+    directions, 1 when either window spans nothing (a sensor waking up or falling silent).
+    Only pairs whose value is not fixed by those rules are projected, and only their
+    subspaces are gathered (a silent or noise-only dimension costs next to nothing).
+    """
+    paper = config.rsst_variant == "paper"
+    lb, la = lent_b["rank"][rows_b], lent_a["rank"][rows_a]
+    live = (lb > 0) & (la > 0)
+    if paper:
+        out = np.ones(len(rows_b))
+    else:
+        weight = np.maximum(lent_b["struct"][rows_b], lent_a["struct"][rows_a])
+        live &= weight > 0  # no structure on either side: the angle counts for nothing
+        out = np.zeros(len(rows_b))
+    at = np.flatnonzero(live)
+    if at.size:
+        d_a, d_b = _outside_both(lent_b["vec"][rows_b[at]], lb[at],
+                                 lent_a["vec"][rows_a[at]], la[at], paper)
+        out[at] = d_a if paper else np.maximum(d_a, d_b) * weight[at]
+    return out
 
 
 def _squash(z: np.ndarray, power: float) -> np.ndarray:
@@ -196,8 +228,10 @@ def _squash(z: np.ndarray, power: float) -> np.ndarray:
     return zp / (1.0 + zp)
 
 
-def _score(past: dict, future: dict, config: LearnerConfig) -> np.ndarray:
-    """Change scores of samples from the analyses of their past (B) and future (A) windows.
+def _score(past: dict, future: dict, shape: np.ndarray, config: LearnerConfig) -> np.ndarray:
+    """Change scores of samples from the statistics of their past (B) and future (A) windows.
+
+    ``shape`` is `_shape_score` of the same samples.
 
     Returns the ``"smcl"`` score (in [0, 1]) or the ``"paper"`` score before its running-max
     normalisation.
@@ -228,13 +262,9 @@ def _score(past: dict, future: dict, config: LearnerConfig) -> np.ndarray:
     """
     both_silent = past["silent"] & future["silent"]
     if config.rsst_variant == "paper":
-        raw, _ = _outside_both(past, future, paper=True)
-        raw[future["rank"] == 0] = 1.0
+        raw = shape.copy()
         raw[both_silent] = 0.0
         return raw * np.abs(future["mean"] - past["mean"]) ** config.robust_power
-    d_a, d_b = _outside_both(past, future, paper=False)
-    shape = np.maximum(d_a, d_b) * np.maximum(past["struct"], future["struct"])
-    shape[(past["rank"] == 0) | (future["rank"] == 0)] = 0.0
     nu = config.noise_floor
     between = config.hankel_window + config.hankel_columns - 1 + config.hankel_gap
     diff = future["mean"] - past["mean"]
@@ -330,7 +360,6 @@ class RSST:
             1e100 in magnitude (its square would overflow); nothing changes.
         """
         x = check_vector(x, self.n_dims)
-        _check_magnitude(x, "sample")
         s, keep = self.n_seen, self._keep
         self._buf[:, s % keep] = x
         self._buf[:, s % keep + keep] = x
@@ -361,14 +390,15 @@ class RSST:
                   for k in self._shape_keys}
         if lend.any():
             own = wins[lend].reshape(-1, span)
-            computed = _shape(own, _stats(own, config), config)
+            computed = _shape(own, {k: ana[k][lend].reshape(-1) for k in _SHAPE_STATS}, config)
             for k, v in computed.items():
                 shapes[k][lend] = v.reshape((-1, d) + v.shape[1:])
         lender = ks - ks % self._stride
-        for i in np.flatnonzero(~lend):  # borrow from the lender, in this block or the ring
-            j = lender[i] - k_lo
-            for k in self._shape_keys:
-                shapes[k][i] = shapes[k][j] if j >= 0 else ring[k][lender[i] % R]
+        inside = ~lend & (lender >= k_lo)  # borrow from a lender in this block ...
+        outside = ~lend & ~inside  # ... or from one in the ring
+        for k in self._shape_keys:
+            shapes[k][inside] = shapes[k][lender[inside] - k_lo]
+            shapes[k][outside] = ring[k][lender[outside] % R]
         ana.update(shapes)
         slots = ks % R
         for k, v in ana.items():
@@ -380,9 +410,13 @@ class RSST:
         ts, fut_slots = ts[ok], slots[ok]
         past_slots = (ts - span) % R
         m = len(ts)
-        past = {k: v[past_slots].reshape((m * d,) + v.shape[2:]) for k, v in ring.items()}
-        future = {k: v[fut_slots].reshape((m * d,) + v.shape[2:]) for k, v in ring.items()}
-        score = _score(past, future, config).reshape(m, d)
+        past = {k: ring[k][past_slots].reshape(m * d) for k in _STAT_KEYS}
+        future = {k: ring[k][fut_slots].reshape(m * d) for k in _STAT_KEYS}
+        lent = {k: ring[k].reshape((R * d,) + ring[k].shape[2:]) for k in self._shape_keys}
+        dims = np.arange(d)
+        shape = _shape_score(lent, (past_slots[:, None] * d + dims).ravel(),
+                             lent, (fut_slots[:, None] * d + dims).ravel(), config)
+        score = _score(past, future, shape, config).reshape(m, d)
         if config.rsst_variant == "paper":
             for i in range(m):
                 self._runmax = np.maximum(score[i], config.score_decay * self._runmax)
@@ -392,7 +426,7 @@ class RSST:
 
 
 # ---------------------------------------------------------------------------------- batch
-def rsst(X, config: LearnerConfig | None = None) -> np.ndarray:
+def rsst(X, config: LearnerConfig | None = None, *, workers: int = 2) -> np.ndarray:
     """Batch RSST: the change scores of every sample of every dimension.
 
     Parameters
@@ -401,6 +435,10 @@ def rsst(X, config: LearnerConfig | None = None) -> np.ndarray:
         ``(T, d)`` time series (a 1-D array is one dimension).
     config : LearnerConfig, optional
         As for `RSST`.
+    workers : int, optional
+        Threads that score the chunks of the series (default 2, at most the CPUs this process
+        may use; 1 runs serially). The result does not depend on it, bit for bit: the chunks
+        are the same and each is computed the same way whichever thread takes it.
 
     Returns
     -------
@@ -412,54 +450,42 @@ def rsst(X, config: LearnerConfig | None = None) -> np.ndarray:
     Raises
     ------
     InputError
-        `X` is not a finite numeric 1-D or 2-D array.
+        `X` is not a finite numeric 1-D or 2-D array, or `workers` is below 1.
 
     Notes
     -----
     Eqs. 1-3 of the paper for all samples at once: the lagged windows are strided views, their
     lag-covariances one stacked matrix product and their eigen-decompositions one stacked
     `numpy.linalg.eigh` per chunk, over the windows that are neither silent nor flat (and, with
-    ``shape_stride > 1``, only every ``shape_stride``-th window).
+    ``shape_stride > 1``, only every ``shape_stride``-th window). numpy releases the GIL in
+    ``eigh`` and in its array loops, so two threads on two cores take about half the time
+    (``docs/change_point.md`` gives the CPU time it costs).
     """
     config = config if config is not None else LearnerConfig()
+    if int(workers) < 1:
+        raise InputError(f"workers must be at least 1, got {workers}")
     arr = np.asarray(X)
     X = check_matrix(arr, arr.shape[1] if arr.ndim == 2 else 1)
-    _check_magnitude(X, "stream")
     T, d = X.shape
     _, _, g, span = _geometry(config)
-    stride = config.shape_stride
     out = np.zeros((T, d))
     first, last = span, T - g - span  # scorable samples t in [first, last]
     if last < first:
         return out
     Xt = np.ascontiguousarray(X.T)
-    for t0 in range(first, last + 1, _CHUNK):
-        t1 = min(t0 + _CHUNK, last + 1)
-        # windows k cover x[k : k + span]; the pasts of t0..t1-1 start at t - span, their
-        # futures at t + g; each window is analysed once, its subspace comes from window
-        # k - k % stride
-        k0, k1 = t0 - span, t1 + g
-        c0 = k0 - k0 % stride
-        views = sliding_window_view(Xt[:, c0 : k1 - 1 + span], span, axis=1)  # (d, K', span)
-        wins = np.ascontiguousarray(views.transpose(1, 0, 2))  # (K', d, span)
-        K = k1 - k0
-        own = wins[k0 - c0 :].reshape(K * d, span)
-        ana = {k: v.reshape(K, d) for k, v in _stats(own, config).items()}
-        lenders = wins[::stride]
-        n_lend = lenders.shape[0]
-        flat = lenders.reshape(n_lend * d, span)
-        shape = _shape(flat, _stats(flat, config), config)
-        which = (np.arange(k0, k1) // stride) - c0 // stride
-        for key, v in shape.items():
-            ana[key] = v.reshape((n_lend, d) + v.shape[1:])[which]
-        m = t1 - t0
+    bounds = _chunk_bounds(first, last + 1)
 
-        def rows(a, lo, m=m):
-            return a[lo : lo + m].reshape((m * d,) + a.shape[2:])
+    def score(i: int) -> None:
+        t0, t1 = bounds[i], bounds[i + 1]
+        out[t0:t1] = _rsst_chunk(Xt, t0, t1, config)
 
-        past = {k: rows(v, 0) for k, v in ana.items()}
-        future = {k: rows(v, span + g) for k, v in ana.items()}
-        out[t0:t1] = _score(past, future, config).reshape(m, d)
+    workers = min(int(workers), len(bounds) - 1, _usable_cpus())
+    if workers > 1:
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            list(pool.map(score, range(len(bounds) - 1)))
+    else:
+        for i in range(len(bounds) - 1):
+            score(i)
     if config.rsst_variant == "paper":
         runmax = np.zeros(d)
         decay = config.score_decay
@@ -467,6 +493,68 @@ def rsst(X, config: LearnerConfig | None = None) -> np.ndarray:
             runmax = np.maximum(out[t], decay * runmax)
             out[t] = np.divide(out[t], runmax, out=np.zeros(d), where=runmax > 0)
     return np.clip(out, 0.0, 1.0)
+
+
+def _usable_cpus() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # not on Linux
+        return os.cpu_count() or 1
+
+
+def _chunk_bounds(lo: int, hi: int) -> list[int]:
+    """Return the bounds of the chunks of samples ``lo .. hi-1`` that `rsst` scores.
+
+    Chunks hold at most `_CHUNK` samples, and there is an even number of them from
+    ``2 * _MIN_CHUNK`` samples on (two threads then share the work evenly). The split
+    depends on the length only, never on the number of threads, so that a threaded run
+    computes exactly the chunks of a serial one.
+    """
+    n = hi - lo
+    parts = -(-n // _CHUNK)
+    if parts % 2 and n >= 2 * _MIN_CHUNK:
+        parts += 1
+    return [lo + (n * i) // parts for i in range(parts + 1)]
+
+
+def _rsst_chunk(Xt: np.ndarray, t0: int, t1: int, config: LearnerConfig) -> np.ndarray:
+    """Return the scores ``(t1 - t0, d)`` of samples ``t0 .. t1-1`` of ``Xt`` ``(d, T)``.
+
+    ``"paper"`` scores come before their running-maximum normalisation (a serial pass).
+
+    The samples' past windows start at ``t - L``, their futures at ``t + g``; window ``k``
+    covers ``x[k : k + L]`` and takes its subspace from window ``k - k % shape_stride`` (its
+    lender). Every window is analysed once; the subspace piece of the score depends on the two
+    lenders only, so it is computed once per distinct pair (half as often as there are samples
+    at stride 4).
+    """
+    d = Xt.shape[0]
+    _, _, g, span = _geometry(config)
+    stride = config.shape_stride
+    k0, k1 = t0 - span, t1 + g
+    c0 = k0 - k0 % stride  # the first lender
+    views = sliding_window_view(Xt[:, c0 : k1 - 1 + span], span, axis=1)  # (d, K, span)
+    wins = np.ascontiguousarray(views.transpose(1, 0, 2))  # (K, d, span): windows c0 .. k1-1
+    n_win = k1 - c0
+    ana = {k: v.reshape(n_win, d) for k, v in _stats(wins.reshape(-1, span), config).items()}
+    lent = _shape(wins[::stride].reshape(-1, span),
+                  {k: ana[k][::stride].reshape(-1) for k in _SHAPE_STATS}, config)
+    ts = np.arange(t0, t1)
+    past, future = ts - span - c0, ts + g - c0  # window offsets from c0
+    lp, lf = past // stride, future // stride  # their lenders' offsets, in lenders
+    # one subspace comparison per distinct (past lender, future lender): both rise with t
+    new = np.ones(len(ts), dtype=bool)
+    new[1:] = (lp[1:] != lp[:-1]) | (lf[1:] != lf[:-1])
+    starts = np.flatnonzero(new)
+    dims = np.arange(d)
+    shape = _shape_score(lent, (lp[starts, None] * d + dims).ravel(),
+                         lent, (lf[starts, None] * d + dims).ravel(), config)
+    shape = shape.reshape(len(starts), d)[np.cumsum(new) - 1].ravel()
+    m = len(ts)
+    p0, f0 = past[0], future[0]  # both ranges are contiguous: views, not copies
+    return _score({k: ana[k][p0 : p0 + m].reshape(m * d) for k in _STAT_KEYS},
+                  {k: ana[k][f0 : f0 + m].reshape(m * d) for k in _STAT_KEYS},
+                  shape, config).reshape(m, d)
 
 
 # ---------------------------------------------------------------------------------- announcer
@@ -603,7 +691,6 @@ class ChangeDetector:
             `X` is not a finite numeric ``(T, n_dims)`` array; nothing changes.
         """
         X = check_matrix(X, self.n_dims)
-        _check_magnitude(X, "stream")
         found = []
         for row in X:
             cp = self.update(row)

@@ -2,6 +2,7 @@ import naive
 import numpy as np
 import pytest
 
+from smcl import change_point
 from smcl.change_point import RSST, ChangeDetector, ChangePoint, rsst
 from smcl.config import LearnerConfig
 from smcl.datasets.changes import change_f1, planted_changes, stationary_noise
@@ -86,6 +87,31 @@ def test_streaming_equals_batch_after_many_updates():
 def test_streaming_equals_batch_other_readings(name):
     X, _ = planted_changes(900, 5, n_changes=4, n_silent=1, n_noisy=1, seed=12)
     np.testing.assert_allclose(*stream_vs_batch(X, CONFIGS[name]), rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["smcl", "smcl-exact", "paper"])
+def test_threaded_batch_equals_serial_bit_for_bit(name, monkeypatch):
+    monkeypatch.setattr(change_point, "_usable_cpus", lambda: 2)  # threads even on one CPU
+    X, _ = planted_changes(1500, 10, n_changes=6, seed=13)
+    assert len(change_point._chunk_bounds(23, 1478)) - 1 == 2  # two chunks: two threads
+    threaded = rsst(X, CONFIGS[name], workers=2)
+    assert threaded.max() > 0
+    np.testing.assert_array_equal(threaded, rsst(X, CONFIGS[name], workers=1))
+
+
+def test_batch_does_not_depend_on_the_chunks(monkeypatch):
+    """Up to rounding: BLAS kernels sum a row differently by its position in the batch (measured:
+    1 score in 15,000 moves by 4e-17), which is why the chunks never depend on `workers`."""
+    X, _ = planted_changes(1500, 10, n_changes=6, seed=14)
+    whole = rsst(X, workers=1)
+    monkeypatch.setattr(change_point, "_CHUNK", 97)  # 15 chunks, none a multiple of the stride
+    np.testing.assert_allclose(rsst(X, workers=1), whole, rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(rsst(X, workers=2), rsst(X, workers=1))
+
+
+def test_workers_must_be_positive():
+    with pytest.raises(InputError, match="workers"):
+        rsst(np.zeros((100, 2)), workers=0)
 
 
 @pytest.mark.parametrize("block", [1, 16])
