@@ -3,9 +3,14 @@
 Run with ``python -m bench change_point``. Everything is measured in this run on the same
 10-dimensional signal, ``smcl.datasets.planted_changes`` (level, frequency, amplitude and trend
 changes in 5 active dimensions, 3 silent, 2 noise-only; noise sigma = 0.05), unless said.
-Set ``SMCL_BENCH_LONG=1`` to also stream 1e6 samples through ``RSST.update`` (minutes).
+Set ``SMCL_BENCH_LONG=1`` to also stream 1e6 samples through ``RSST.update`` (minutes), and
+``SMCL_BENCH_OLD=FILE`` to time another version of ``smcl/change_point.py`` in the same run
+(e.g. ``git show 5a70b69:smcl/change_point.py > /tmp/cp_old.py``), best of the same number of
+runs, interleaved with ours. Timings are best-of-N wall-clock rates; the CPU time of the best
+run and the load average are printed beside them (the machine is shared).
 """
 
+import importlib.util
 import os
 import sys
 import time
@@ -36,21 +41,47 @@ def rate(n, seconds):
     return n / seconds if seconds > 0 else float("inf")
 
 
-def time_stream(X, config):
-    r = RSST(config)
+def time_stream(X, config, make=RSST):
+    r = make(config)
     t0 = time.perf_counter()
     for x in X:
         r.update(x)
     return rate(len(X), time.perf_counter() - t0)
 
 
-def time_batch(X, config, repeat=3):
+def time_batch(X, config, repeat=3, **kw):
     best = float("inf")
     for _ in range(repeat):
         t0 = time.perf_counter()
-        rsst(X, config)
+        rsst(X, config, **kw)
         best = min(best, time.perf_counter() - t0)
     return rate(len(X), best)
+
+
+def best_of(runs, repeat):
+    """Run each named callable `repeat` times, interleaved; return {name: (wall, cpu)} of
+    each one's fastest run (CPU time: the whole process, every thread)."""
+    best = {name: (float("inf"), 0.0) for name in runs}
+    for _ in range(repeat):
+        for name, run in runs.items():
+            w0, c0 = time.perf_counter(), time.process_time()
+            run()
+            wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+            if wall < best[name][0]:
+                best[name] = (wall, cpu)
+    return best
+
+
+def load_old():
+    """The module named by SMCL_BENCH_OLD (another version of smcl/change_point.py), or None."""
+    path = os.environ.get("SMCL_BENCH_OLD")
+    if not path:
+        return None
+    spec = importlib.util.spec_from_file_location("change_point_old", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
 
 
 def detect(X, config):
@@ -101,24 +132,69 @@ def main():
     print(f"signal: planted_changes({T_MAIN}, 10 dims), {len(truth)} changes, noise 0.05, "
           f"seed {SEED}; tolerance +-{TOL} samples")
 
-    print("\n-- throughput on that signal (samples/s, all 10 dimensions)")
-    t_stream = time_stream(X, default)
-    t_batch = time_batch(X, default)
-    t_stream_x = time_stream(X, exact)
-    t_batch_x = time_batch(X, exact)
+    print("\n-- throughput on that signal (samples/s, all 10 dimensions; best of N runs)")
+    load = os.getloadavg()
+    old = load_old()
+    T = len(X)
+    runs = {
+        "batch": lambda: rsst(X, default),
+        "batch serial": lambda: rsst(X, default, workers=1),
+        "batch exact": lambda: rsst(X, exact),
+        "batch exact serial": lambda: rsst(X, exact, workers=1),
+    }
+    if old is not None:
+        runs["old batch"] = lambda: old.rsst(X, default)
+        runs["old batch exact"] = lambda: old.rsst(X, exact)
+    times = best_of(runs, repeat=7)
+    streams = {"stream": (default, RSST), "stream exact": (exact, RSST)}
+    if old is not None:
+        streams["old stream"] = (default, old.RSST)
+    stream_rate = {name: 0.0 for name in streams}
+    for _ in range(3):  # best of 3, interleaved
+        for name, (config, make) in streams.items():
+            stream_rate[name] = max(stream_rate[name], time_stream(X, config, make))
     n_naive = 300
     t0 = time.perf_counter()
     naive.naive_rsst(X[:n_naive], exact)
     t_naive = rate(n_naive, time.perf_counter() - t0)
-    print(f"streaming RSST.update, shape_stride 4 (default): {t_stream:9.0f}   "
+
+    def row(name, label, target=None):
+        wall, cpu = times[name]
+        text = (f"{label:44s} {rate(T, wall):9.0f}   wall {wall * 1e3:6.1f} ms, "
+                f"CPU {cpu * 1e3:6.1f} ms")
+        if target:
+            text += f"   target {target}: {'met' if rate(T, wall) >= target else 'NOT met'}"
+        print(text)
+        return rate(T, wall)
+
+    t_batch = row("batch", "batch rsst(), stride 4 (default, 2 threads)", TARGET_BATCH)
+    t_serial = row("batch serial", "batch rsst(workers=1), stride 4 (serial)")
+    t_batch_x = row("batch exact", "batch rsst(), stride 1 (exact, 2 threads)")
+    row("batch exact serial", "batch rsst(workers=1), stride 1 (exact)")
+    if old is not None:
+        t_old = row("old batch", f"SMCL_BENCH_OLD rsst(), stride 4 ({Path(old.__file__).name})")
+        row("old batch exact", "SMCL_BENCH_OLD rsst(), stride 1")
+    t_stream, t_stream_x = stream_rate["stream"], stream_rate["stream exact"]
+    print(f"{'streaming RSST.update, stride 4 (default)':44s} {t_stream:9.0f}   "
           f"target {TARGET_STREAM}: {'met' if t_stream >= TARGET_STREAM else 'NOT met'}")
-    print(f"batch rsst(),          shape_stride 4 (default): {t_batch:9.0f}   "
-          f"target {TARGET_BATCH}: {'met' if t_batch >= TARGET_BATCH else 'NOT met'}")
-    print(f"streaming RSST.update, shape_stride 1 (exact):   {t_stream_x:9.0f}")
-    print(f"batch rsst(),          shape_stride 1 (exact):   {t_batch_x:9.0f}")
-    print(f"naive reference (loops, full SVD), exact:        {t_naive:9.1f}")
-    print(f"ratios: batch/naive {t_batch_x / t_naive:.0f}x (exact), "
-          f"{t_batch / t_naive:.0f}x (default); stream/naive {t_stream_x / t_naive:.0f}x (exact)")
+    print(f"{'streaming RSST.update, stride 1 (exact)':44s} {t_stream_x:9.0f}")
+    if old is not None:
+        print(f"{'SMCL_BENCH_OLD RSST.update, stride 4':44s} {stream_rate['old stream']:9.0f}")
+    print(f"{'naive reference (loops, full SVD), exact':44s} {t_naive:9.1f}")
+    print(f"ratios: batch 2 threads / serial {t_batch / t_serial:.2f}x wall for "
+          f"{times['batch'][1] / times['batch serial'][1]:.2f}x the CPU time; "
+          f"batch/naive {t_batch_x / t_naive:.0f}x (exact), {t_batch / t_naive:.0f}x (default); "
+          f"stream/naive {t_stream_x / t_naive:.0f}x (exact)")
+    if old is not None:
+        print(f"ratios against SMCL_BENCH_OLD: batch {t_batch / t_old:.2f}x "
+              f"(serial {t_serial / t_old:.2f}x), stream "
+              f"{t_stream / stream_rate['old stream']:.2f}x")
+    same = np.array_equal(rsst(X, default), rsst(X, default, workers=1))
+    print(f"threaded == serial, bit for bit: {same}"
+          + ("" if old is None else
+             f"; == SMCL_BENCH_OLD: {np.array_equal(rsst(X, default), old.rsst(X, default))}"))
+    print(f"load average before / after: {load[0]:.2f} / {os.getloadavg()[0]:.2f} "
+          f"({os.cpu_count()} CPUs)")
     silent = np.zeros_like(X)
     silent[:, 8:] = np.round(X[:, 8:] * 4) / 4  # two quantised motor-like channels, rest silent
     print(f"same length, 8 silent + 2 piecewise-constant dims (an e-puck far from objects): "
