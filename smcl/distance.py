@@ -15,6 +15,12 @@ Public functions validate and shape; the private ``_`` kernels do the arithmetic
 
 from __future__ import annotations
 
+import ctypes
+import glob
+import os
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -179,14 +185,31 @@ class _WindowSpectrum:
 
     def sliding(self, dims: list[int], center: np.ndarray) -> np.ndarray:
         """Mean point-wise distance of `center` (L, len(dims)) to every subsequence."""
-        length = center.shape[0]
-        c = center - self.shift[dims]
-        c_spec = _fft.rfft(c[::-1], n=self.n_fft, axis=0)
-        full = _fft.irfft((self.spectrum[:, dims] * c_spec).sum(axis=1), n=self.n_fft)
-        cross = full[length - 1 : self.length]
-        win_sq = (self.csum[length:, dims] - self.csum[:-length, dims]).sum(axis=1)
-        out = (win_sq + float(np.sum(c * c)) - 2.0 * cross) / length
-        return np.maximum(out, 0.0)
+        return self.sliding_many(dims, [center])[0]
+
+    def sliding_many(self, dims: list[int], centers: list[np.ndarray]) -> list[np.ndarray]:
+        """`sliding` of several centers over the same dimensions (a concept's stretches).
+
+        One forward FFT of all the centers and one inverse FFT of all the products: the same
+        numbers as one `sliding` per center (scipy's FFT transforms each column alike), with two
+        transform calls instead of two per center.
+        """
+        shift = self.shift[dims]
+        shifted = [center - shift for center in centers]
+        stack = np.zeros((max(c.shape[0] for c in shifted), len(shifted), len(dims)))
+        for k, c in enumerate(shifted):
+            stack[: c.shape[0], k] = c[::-1]
+        c_spec = _fft.rfft(stack, n=self.n_fft, axis=0)
+        product = (self.spectrum[:, dims][:, None, :] * c_spec).sum(axis=2)
+        full = _fft.irfft(product, n=self.n_fft, axis=0)
+        csum = self.csum[:, dims]
+        out = []
+        for k, c in enumerate(shifted):
+            length = c.shape[0]
+            cross = full[length - 1 : self.length, k]
+            win_sq = (csum[length:] - csum[:-length]).sum(axis=1)
+            out.append(np.maximum((win_sq + float(np.sum(c * c)) - 2.0 * cross) / length, 0.0))
+        return out
 
 
 def subsequence_extrema(
@@ -285,7 +308,10 @@ def _row_minima(
     of float64) on series shifted by their common mean and scaled to at most 1; the per-row winners
     are then re-scored exactly in float64, so the returned distances are exact for the pairs
     returned, and a pair can only lose to another in its own row by float32 rounding (relative
-    1e-6 of the sums).
+    1e-6 of the sums). Which of two such pairs wins depends on how the BLAS rounds the product,
+    and OpenBLAS rounds a product split over threads differently: the products run on one
+    thread (`one_blas_thread`), so the winner is the same whatever ``OPENBLAS_NUM_THREADS``
+    says.
     """
     shift = 0.5 * (a.mean() + b.mean())
     a64 = a - shift
@@ -310,16 +336,17 @@ def _row_minima(
     worst_j = np.empty(na, dtype=np.intp)
     block = np.empty((min(_BLOCK_ROWS, na), nb), dtype=np.float32)
     cols_off = None if ok_b is None else np.flatnonzero(~ok_b)
-    for r0 in range(0, na, _BLOCK_ROWS):
-        r1 = min(r0 + _BLOCK_ROWS, na)
-        g = block[: r1 - r0]
-        np.matmul(left[r0:r1], right_t, out=g)
-        worst_j[r0:r1] = g.argmin(axis=1)
-        if cols_off is not None and cols_off.size:
-            g[:, cols_off] = -np.inf
-        if exclude is not None:
-            _fill_band(g, r0, exclude, -np.inf)
-        best_j[r0:r1] = g.argmax(axis=1)
+    with one_blas_thread():
+        for r0 in range(0, na, _BLOCK_ROWS):
+            r1 = min(r0 + _BLOCK_ROWS, na)
+            g = block[: r1 - r0]
+            np.matmul(left[r0:r1], right_t, out=g)
+            worst_j[r0:r1] = g.argmin(axis=1)
+            if cols_off is not None and cols_off.size:
+                g[:, cols_off] = -np.inf
+            if exclude is not None:
+                _fill_band(g, r0, exclude, -np.inf)
+            best_j[r0:r1] = g.argmax(axis=1)
     rows = np.arange(na)
     sq = scale * scale
     d_rows = _exact(sub_a, sub_b, rows, best_j, m) * sq
@@ -353,7 +380,9 @@ def _sparse_row_minima(
     ``d_max`` is then at least the exact maximum and exceeds it by at most ``4 s_i s_j`` of the
     maximising pair, small because a flat subsequence's s is at most ``flat_tol`` of its
     window's. A silent sensor or a cruising motor is flat almost everywhere, so this costs a
-    small fraction of the dense kernel.
+    small fraction of the dense kernel. The blocks of rows and their products are those of
+    `_row_minima`'s arithmetic on the allowed block (the same float32 numbers, so the same
+    winners); the band of trivial matches is one run of columns per row (`_fill_band_at`).
     """
     na = a.shape[0] - m + 1
     rows_a = np.flatnonzero(ok_a)
@@ -372,17 +401,20 @@ def _sparse_row_minima(
     if rows_a.size and cols_b.size:
         right_t = _augmented(sub_b[cols_b], _sliding_sum(b64 * b64, m)[cols_b], right=True)
         right_t = right_t.T.copy()
-        for r0 in range(0, rows_a.size, _BLOCK_ROWS):
-            rows = rows_a[r0 : r0 + _BLOCK_ROWS]
-            g = _augmented(sub_a[rows], None, right=False) @ right_t
-            worst = cols_b[g.argmin(axis=1)]
-            d_max = max(d_max, float(_exact(sub_a, sub_b, rows, worst, m).max()))
-            if exclude is not None:
-                lag = cols_b[None, :] - rows[:, None]
-                g[(lag > exclude[0]) & (lag < exclude[1])] = -np.inf
-            best = cols_b[g.argmax(axis=1)]
-            best_j[rows] = best
-            d_rows[rows] = _exact(sub_a, sub_b, rows, best, m)
+        left = _augmented(sub_a[rows_a], None, right=False)
+        block = np.empty((min(_BLOCK_ROWS, rows_a.size), cols_b.size), dtype=np.float32)
+        with one_blas_thread():
+            for r0 in range(0, rows_a.size, _BLOCK_ROWS):
+                rows = rows_a[r0 : r0 + _BLOCK_ROWS]
+                g = block[: rows.size]
+                np.matmul(left[r0 : r0 + _BLOCK_ROWS], right_t, out=g)
+                worst = cols_b[g.argmin(axis=1)]
+                d_max = max(d_max, float(_exact(sub_a, sub_b, rows, worst, m).max()))
+                if exclude is not None:
+                    _fill_band_at(g, rows, cols_b, exclude, -np.inf)
+                best = cols_b[g.argmax(axis=1)]
+                best_j[rows] = best
+                d_rows[rows] = _exact(sub_a, sub_b, rows, best, m)
         if exclude is not None:
             lag = best_j[rows_a] - rows_a
             banned = rows_a[(lag > exclude[0]) & (lag < exclude[1])]
@@ -431,6 +463,25 @@ def _exact(sub_a: np.ndarray, sub_b: np.ndarray, rows: np.ndarray, cols: np.ndar
     return np.einsum("ij,ij->i", diff, diff) / m
 
 
+def _fill_band_at(g: np.ndarray, rows: np.ndarray, cols: np.ndarray, exclude: tuple[int, int],
+                  value: float) -> None:
+    """Set ``g[k, c] = value`` where ``lo < cols[c] - rows[k] < hi`` (the trivial-match band).
+
+    `g` has one row per entry of `rows` and one column per entry of `cols` (increasing, as the
+    allowed subsequences of the sparse kernel): each row's band is one run of columns, found by
+    bisection and written through flat indices, instead of comparing every lag with the band.
+    """
+    lo, hi = exclude
+    start = np.searchsorted(cols, rows + lo, side="right")
+    stop = np.searchsorted(cols, rows + hi, side="left")
+    length = np.maximum(stop - start, 0)
+    total = int(length.sum())
+    if total:
+        first = np.arange(rows.size) * g.shape[1] + start
+        offset = np.cumsum(length) - length
+        np.put(g, np.repeat(first - offset, length) + np.arange(total), value)
+
+
 def _fill_band(g: np.ndarray, r0: int, exclude: tuple[int, int], value: float) -> None:
     """Set ``g[r, j] = value`` where ``lo < j - (r0 + r) < hi`` (the trivial-match band)."""
     lo, hi = exclude
@@ -458,3 +509,67 @@ def _fill_band(g: np.ndarray, r0: int, exclude: tuple[int, int], value: float) -
         c1 = min(n_cols, r0 + r + hi)
         if c1 > c0:
             g[r, c0:c1] = value
+
+
+# numpy's OpenBLAS, reached through ctypes (threadpoolctl does the same; no dependency): its
+# get/set thread-count functions, found once, None where numpy uses another BLAS.
+_BLAS_LOCK = threading.Lock()
+_blas: dict = {"found": False, "controls": None, "depth": 0, "saved": 1}
+
+
+@contextmanager
+def one_blas_thread() -> Iterator[None]:
+    """Run numpy's OpenBLAS on one thread inside the block (restored after; nests, thread-safe).
+
+    The all-pairs kernel's products are small (at most 256 x 2377 x 25 multiply-adds): OpenBLAS
+    splits them over its threads, whose spinning while they wait cost more CPU than the split
+    saved (measured on a 10-minute session stream, 2 cores: the CMD kernel's 260 calls took
+    5.3 s of CPU with two threads against 2.4 s with one, and more wall time). The split also
+    rounds the float32 products differently: on that stream the thread count changed some row's
+    winning pair in 82 of the 260 calls (near-equal pairs are common), and one event of the
+    learner. A no-op where numpy's BLAS is not OpenBLAS (then as before).
+    """
+    with _BLAS_LOCK:
+        if not _blas["found"]:
+            _blas["controls"], _blas["found"] = _openblas_controls(), True
+        controls = _blas["controls"]
+        if controls is not None and _blas["depth"] == 0:
+            _blas["saved"] = controls[0]()
+            controls[1](1)
+        _blas["depth"] += 1
+    try:
+        yield
+    finally:
+        with _BLAS_LOCK:
+            _blas["depth"] -= 1
+            if controls is not None and _blas["depth"] == 0:
+                controls[1](_blas["saved"])
+
+
+def _openblas_controls():
+    """Return ``(get_num_threads, set_num_threads)`` of numpy's OpenBLAS, or None."""
+    root = os.path.dirname(np.__file__)
+    # the library bundled in numpy's wheel (numpy.libs beside it, .dylibs inside it), then any
+    # OpenBLAS loaded in the process (a system numpy)
+    paths = [*sorted(glob.glob(os.path.join(os.path.dirname(root), "numpy.libs", "*openblas*"))),
+             *sorted(glob.glob(os.path.join(root, ".dylibs", "*openblas*")))]
+    try:
+        with open("/proc/self/maps") as maps:
+            loaded = {line.split()[-1] for line in maps if "/" in line}
+        paths += sorted(p for p in loaded if "openblas" in os.path.basename(p))
+    except OSError:
+        pass
+    for path in paths:
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        for prefix in ("scipy_openblas", "openblas"):
+            for suffix in ("64_", ""):
+                get = getattr(lib, f"{prefix}_get_num_threads{suffix}", None)
+                put = getattr(lib, f"{prefix}_set_num_threads{suffix}", None)
+                if get is not None and put is not None:
+                    get.argtypes, get.restype = [], ctypes.c_int
+                    put.argtypes, put.restype = [ctypes.c_int], None
+                    return get, put
+    return None

@@ -170,3 +170,36 @@ def test_sparse_kernel_of_motif_discovery_agrees_with_naive(seed):
         assert d_rows[k] <= d_min + 1e-5 * max(1.0, exact_max)
         assert ok_a[k] and ok_b[best_j[k]]
     assert exact_max - 1e-9 <= d_max <= 1.1 * exact_max + 1e-9
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_band_of_the_sparse_kernel_is_the_lag_mask(seed):
+    """`_fill_band_at` bans exactly the pairs with lo < j - i < hi among the allowed ones."""
+    from smcl.distance import _fill_band_at
+
+    rng = np.random.default_rng(seed)
+    rows = np.flatnonzero(rng.random(90) < 0.6)
+    cols = np.flatnonzero(rng.random(120) < 0.5)
+    lo = int(rng.integers(-60, 20))
+    hi = lo + int(rng.integers(2, 50))
+    g = np.zeros((rows.size, cols.size), dtype=np.float32)
+    _fill_band_at(g, rows, cols, (lo, hi), -np.inf)
+    lag = cols[None, :] - rows[:, None]
+    np.testing.assert_array_equal(np.isinf(g), (lag > lo) & (lag < hi))
+
+
+def test_the_kernel_runs_blas_on_one_thread_and_restores_it():
+    """Inside `one_blas_thread` numpy's OpenBLAS (where found) runs one thread; after, as before."""
+    from smcl.distance import _openblas_controls, one_blas_thread
+
+    controls = _openblas_controls()
+    if controls is None:
+        pytest.skip("numpy's BLAS is not an OpenBLAS this process can reach")
+    get, _ = controls
+    before = get()
+    with one_blas_thread():
+        assert get() == 1
+        with one_blas_thread():
+            assert get() == 1
+        assert get() == 1
+    assert get() == before
