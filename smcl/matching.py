@@ -8,12 +8,11 @@ one-sided one-sample t-test of those distances against the concept's stored ``mu
 from __future__ import annotations
 
 import math
-import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import stats
+from scipy import special
 
 from smcl.concept import Concept
 from smcl.distance import _pointwise, _WindowSpectrum
@@ -163,13 +162,14 @@ def _test(window: np.ndarray, spectrum: _WindowSpectrum, concept: Concept, level
           stretches, around=None) -> Candidate | None:
     dims = list(concept.dims)
     sub = window[:, dims]
+    centers = [(float(s), stretched(concept.center, s)) for s in stretches]
+    centers = [(s, c) for s, c in centers if 1 <= c.shape[0] <= window.shape[0]]
+    if not centers:
+        return None
+    profiles = spectrum.sliding_many(dims, [c for _, c in centers])
     best = None
-    for stretch in stretches:
-        center = stretched(concept.center, stretch)
+    for (stretch, center), profile in zip(centers, profiles, strict=True):
         length = center.shape[0]
-        if length > window.shape[0] or length < 1:
-            continue
-        profile = spectrum.sliding(dims, center)
         if around is not None:
             # offsets o whose [o, o + length) overlaps [around[0], around[1])
             lo = max(0, around[0] - length + 1)
@@ -180,7 +180,7 @@ def _test(window: np.ndarray, spectrum: _WindowSpectrum, concept: Concept, level
         else:
             offset = int(np.argmin(profile))
         if best is None or profile[offset] < best[0]:
-            best = (float(profile[offset]), offset, center, float(stretch))
+            best = (float(profile[offset]), offset, center, stretch)
     if best is None:
         return None
     _, offset, center, stretch = best
@@ -215,13 +215,22 @@ def resample(series: np.ndarray, target: int) -> np.ndarray:
 
 
 def _p_greater(d: np.ndarray, mu: float) -> float:
-    """p-value of the one-sided one-sample t-test of H0 "mean(d) <= mu"."""
+    """p-value of the one-sided one-sample t-test of H0 "mean(d) <= mu".
+
+    ``t = (mean(d) - mu) / sqrt(var(d, ddof=1) / n)``, ``p = P(T_{n-1} > t)``: the arithmetic
+    of ``scipy.stats.ttest_1samp(d, mu, alternative="greater")``, step for step (the same
+    numbers, tested), without its array-API and NaN-policy layers, which cost 25 times the test
+    itself at these sizes.
+    """
     if d.size < 2 or np.ptp(d) == 0.0:
         return 1.0 if float(d.mean()) <= mu else 0.0
-    with warnings.catch_warnings():
-        # near-constant series: scipy warns about precision loss and still returns a p-value
-        warnings.simplefilter("ignore", RuntimeWarning)
-        p = float(stats.ttest_1samp(d, mu, alternative="greater").pvalue)
+    n = d.shape[0]
+    with np.errstate(all="ignore"):  # near-constant or huge series: p is still defined, or NaN
+        mean = np.mean(d, axis=0)
+        centred = d - np.mean(d, axis=0, keepdims=True)
+        var = np.mean(centred**2, axis=0) * np.divide(n, n - 1)
+        t = np.divide(mean - np.asarray(mu), np.sqrt(var / n))
+        p = float(special.stdtr(np.float64(n - 1), -t))
     if math.isnan(p):
         return 1.0 if float(d.mean()) <= mu else 0.0
     return p

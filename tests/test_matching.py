@@ -1,3 +1,5 @@
+import warnings
+
 import numpy as np
 import pytest
 from naive import naive_match
@@ -129,3 +131,38 @@ def test_around_restricts_the_match_to_the_change_points_neighbourhood():
     window[260:340] += pattern  # a second copy covering the middle
     again = match_pattern(window, [concept], level=0.05, around=(290, 310))
     assert again.concept is concept and abs(again.candidate.offset - 260) <= 1
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_the_t_test_is_scipys_to_the_bit(seed):
+    """`_p_greater` does ttest_1samp's arithmetic without its wrappers: the same p-values."""
+    from scipy import stats
+
+    from smcl.matching import _p_greater
+
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(2, 400))
+    d = rng.gamma(rng.uniform(0.2, 3), rng.uniform(1e-6, 50), size=n)
+    for mu in (0.0, float(d.mean()), float(d.mean()) * rng.uniform(0.5, 2), 1e3):
+        assert _p_greater(d, mu) == float(stats.ttest_1samp(d, mu, alternative="greater").pvalue)
+    near = np.full(n, 7.0) + np.arange(n) * 1e-15  # near-constant: scipy warns, same p
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        expected = float(stats.ttest_1samp(near, 7.0, alternative="greater").pvalue)
+    assert _p_greater(near, 7.0) == expected
+
+
+def test_several_centers_slide_as_each_one_alone():
+    """The batched FFT of a concept's stretches gives `sliding`'s numbers bit for bit."""
+    from smcl.distance import _WindowSpectrum
+    from smcl.matching import stretched
+
+    rng = np.random.default_rng(5)
+    window = np.cumsum(rng.standard_normal((700, 5)), axis=0)
+    spectrum = _WindowSpectrum(window)
+    for dims in ([0], [1, 3], [0, 2, 4]):
+        center = window[100:230, dims] + 0.1 * rng.standard_normal((130, len(dims)))
+        centers = [stretched(center, s) for s in (-0.1, -0.05, 0.0, 0.05, 0.1)]
+        together = spectrum.sliding_many(dims, centers)
+        for c, profile in zip(centers, together, strict=True):
+            np.testing.assert_array_equal(profile, spectrum.sliding(dims, c))
