@@ -6,10 +6,17 @@ Prints, in one run:
    (windows of 2 L_max = 2400 samples, w_hat = 24: a 2377 x 2377 distance matrix) beside
    stumpy's ``aamp`` AB-join, a numpy matrix-product formulation and a naive broadcast;
 2. the time per change point spent matching and per CMD call, on a planted stream;
-3. the whole learner's real-time factor at 20 Hz on a 1e5-sample, 10-dimensional planted stream.
+3. the whole learner's real-time factor at 20 Hz on a 1e5-sample, 10-dimensional planted stream;
+4. the learner on a real 10-minute learning session's stream (the world of experiment seed 0,
+   Avoid + Wander, as ``app.experiment._learn`` runs it, recorded without a learner): CPU and
+   wall seconds, the real-time factor at 20 Hz against the 100x target, change points and CMD
+   calls, the time split (detector / matching / CMD / rest), and, in the same run, the learner's
+   old hot paths (`_OldPaths`: the CMD kernel's lag mask, the scipy t-test wrapper, one FFT pair
+   per stretch) as the baseline, with OpenBLAS's default threads (as it ran) and on one thread
+   (where its results must be ours bit for bit; checked).
 
 Environment: ``BENCH_LEARNER_SAMPLES`` shortens the stream of part 3 (default 100000);
-``BENCH_LEARNER_ABLATION=1`` adds 4., every reading switch of ``LearnerConfig`` flipped (one at
+``BENCH_LEARNER_ABLATION=1`` adds 5., every reading switch of ``LearnerConfig`` flipped (one at
 a time; the paper's reading where the default is ours) on planted streams (l_min = 40, 10
 occurrences per type, seeds 0-5): how many streams end with exactly one long-term concept per
 sensorimotor type, each at least 90 % pure, and no concept from the perceptual or motor patterns
@@ -20,6 +27,7 @@ from __future__ import annotations
 
 import os
 import time
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -28,6 +36,7 @@ from smcl.datasets.motifs import planted_motifs
 from smcl.distance import subsequence_extrema
 
 RATE_HZ = 20.0
+TARGET_RTF = 100.0  # issue #4: the whole learner at >= 100x real time on a session's stream
 
 
 def _best_of(fn, repeat: int) -> float:
@@ -188,6 +197,232 @@ def learner(n_samples: int | None = None) -> dict:
     return out
 
 
+# ---------------------------------------------------------------------- 4. a session's stream
+def session_stream(seed: int = 0, minutes: float = 10.0) -> np.ndarray:
+    """The sensorimotor stream of experiment `seed`'s first learning session, without a learner.
+
+    The world, seed and behaviors of ``app.experiment._learn`` for session 1 (Avoid + Wander);
+    the learner does not steer the robot, so the stream is the one it would have seen.
+    """
+    from app.behaviors import Avoid, Wander
+    from app.experiment import ExperimentConfig, session_seed
+    from app.session import Session
+
+    class _Tap:
+        def __init__(self) -> None:
+            self.rows: list = []
+
+        def on_reset(self, session) -> None:
+            pass
+
+        def on_close(self, session) -> None:
+            pass
+
+        def on_step(self, session, record, events) -> None:
+            self.rows.append(record.sm)
+
+    tap = _Tap()
+    cfg = ExperimentConfig(seed=seed, minutes=minutes, workers=1)
+    with Session(cfg.world, seed=session_seed(seed, 1), behaviors=[Avoid(), Wander()],
+                 observers=[tap]) as s:
+        s.run(minutes=minutes)
+    return np.array(tap.rows)
+
+
+def _old_sparse_row_minima(a, b, m, exclude, ok_a, ok_b):
+    """The CMD kernel before the speed-up: the band masked by comparing every lag of a block."""
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    from smcl.distance import (
+        _BLOCK_ROWS,
+        _augmented,
+        _bound,
+        _exact,
+        _sliding_moments,
+        _sliding_sum,
+    )
+
+    na = a.shape[0] - m + 1
+    rows_a, cols_b = np.flatnonzero(ok_a), np.flatnonzero(ok_b)
+    d_rows, best_j = np.full(na, np.inf), np.zeros(na, dtype=np.intp)
+    shift = 0.5 * (a.mean() + b.mean())
+    scale = max(float(np.abs(a - shift).max()), float(np.abs(b - shift).max())) or 1.0
+    a64, b64 = (a - shift) / scale, (b - shift) / scale
+    sub_a, sub_b = sliding_window_view(a64, m), sliding_window_view(b64, m)
+    mu_a, s_a = _sliding_moments(a64, m)
+    mu_b, s_b = _sliding_moments(b64, m)
+    d_max = 0.0
+    if rows_a.size and cols_b.size:
+        right_t = _augmented(sub_b[cols_b], _sliding_sum(b64 * b64, m)[cols_b], right=True)
+        right_t = right_t.T.copy()
+        for r0 in range(0, rows_a.size, _BLOCK_ROWS):
+            rows = rows_a[r0 : r0 + _BLOCK_ROWS]
+            g = _augmented(sub_a[rows], None, right=False) @ right_t
+            worst = cols_b[g.argmin(axis=1)]
+            d_max = max(d_max, float(_exact(sub_a, sub_b, rows, worst, m).max()))
+            if exclude is not None:
+                lag = cols_b[None, :] - rows[:, None]
+                g[(lag > exclude[0]) & (lag < exclude[1])] = -np.inf
+            best = cols_b[g.argmax(axis=1)]
+            best_j[rows] = best
+            d_rows[rows] = _exact(sub_a, sub_b, rows, best, m)
+        if exclude is not None:
+            lag = best_j[rows_a] - rows_a
+            d_rows[rows_a[(lag > exclude[0]) & (lag < exclude[1])]] = np.inf
+    flat_a, flat_b = ~ok_a, ~ok_b
+    d_max = max(d_max, _bound(mu_a[ok_a], s_a[ok_a], mu_b[flat_b], s_b[flat_b]),
+                _bound(mu_b[ok_b], s_b[ok_b], mu_a[flat_a], s_a[flat_a]),
+                _bound(mu_a[flat_a], s_a[flat_a], mu_b[flat_b], s_b[flat_b]))
+    sq = scale * scale
+    return d_rows * sq, best_j, d_max * sq
+
+
+def _old_p_greater(d, mu):
+    """The t-test before the speed-up: through ``scipy.stats.ttest_1samp``."""
+    import math
+    import warnings
+
+    from scipy import stats
+
+    if d.size < 2 or np.ptp(d) == 0.0:
+        return 1.0 if float(d.mean()) <= mu else 0.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        p = float(stats.ttest_1samp(d, mu, alternative="greater").pvalue)
+    if math.isnan(p):
+        return 1.0 if float(d.mean()) <= mu else 0.0
+    return p
+
+
+def _old_sliding_many(spectrum, dims, centers):
+    """Sliding before the speed-up: one forward and one inverse FFT per center."""
+    from scipy import fft
+
+    out = []
+    for center in centers:
+        length = center.shape[0]
+        c = center - spectrum.shift[dims]
+        c_spec = fft.rfft(c[::-1], n=spectrum.n_fft, axis=0)
+        full = fft.irfft((spectrum.spectrum[:, dims] * c_spec).sum(axis=1), n=spectrum.n_fft)
+        cross = full[length - 1 : spectrum.length]
+        win_sq = (spectrum.csum[length:, dims] - spectrum.csum[:-length, dims]).sum(axis=1)
+        out.append(np.maximum((win_sq + float(np.sum(c * c)) - 2.0 * cross) / length, 0.0))
+    return out
+
+
+@contextmanager
+def _old_paths(*, one_thread: bool):
+    """The learner with its hot paths as they were; `one_thread` runs the kernel on one thread."""
+    import smcl.distance as distance
+    import smcl.matching as matching
+    import smcl.motif as motif
+
+    def kernel(*args):
+        if not one_thread:
+            return _old_sparse_row_minima(*args)
+        with distance.one_blas_thread():
+            return _old_sparse_row_minima(*args)
+
+    saved = (motif._sparse_row_minima, matching._p_greater, distance._WindowSpectrum.sliding_many)
+    motif._sparse_row_minima, matching._p_greater = kernel, _old_p_greater
+    distance._WindowSpectrum.sliding_many = _old_sliding_many
+    try:
+        yield
+    finally:
+        (motif._sparse_row_minima, matching._p_greater,
+         distance._WindowSpectrum.sliding_many) = saved
+
+
+def _timed_run(X: np.ndarray) -> dict:
+    """Run a fresh default learner over `X`: CPU and wall time, split by step, its results."""
+    import smcl.learner as learner_module
+    import smcl.motif as motif
+
+    clock = dict.fromkeys(("detect", "match", "cmd", "kernel"), 0.0)
+    calls = {"kernel": 0}
+
+    def timed(name, fn):
+        def run(*args, **kw):
+            t0 = time.process_time()
+            try:
+                return fn(*args, **kw)
+            finally:
+                clock[name] += time.process_time() - t0
+                calls[name] = calls.get(name, 0) + 1
+        return run
+
+    real = (learner_module.match_pattern, learner_module.constrained_motif_discovery,
+            motif._sparse_row_minima)
+    learner_module.match_pattern = timed("match", real[0])
+    learner_module.constrained_motif_discovery = timed("cmd", real[1])
+    motif._sparse_row_minima = timed("kernel", real[2])
+    try:
+        lrn = learner_module.ConceptLearner(LearnerConfig())
+        lrn.detector.update = timed("detect", lrn.detector.update)
+        c0, t0 = time.process_time(), time.perf_counter()
+        events = lrn.process(X)
+        cpu, wall = time.process_time() - c0, time.perf_counter() - t0
+    finally:
+        (learner_module.match_pattern, learner_module.constrained_motif_discovery,
+         motif._sparse_row_minima) = real
+    return {"cpu": cpu, "wall": wall, **clock, "kernel_calls": calls["kernel"],
+            "learner": lrn, "events": events}
+
+
+def _same_results(x: dict, y: dict) -> bool:
+    """The same events and memories, bit for bit (every float equal)."""
+    def concepts(lrn):
+        return [(c.id, c.dims, c.n, c.kind, c.occurrences, c.mu, c.sigma, c.center.tobytes())
+                for c in (*lrn.long_term, *lrn.short_term)]
+
+    a, b = x["learner"], y["learner"]
+    return (x["events"] == y["events"] and concepts(a) == concepts(b)
+            and [(w.start, w.t) for w in a.working_memory]
+            == [(w.start, w.t) for w in b.working_memory] and a.stats == b.stats)
+
+
+def session(seed: int = 0) -> dict:
+    """Part 4: the learner on a 10-minute learning session's stream, against its old paths."""
+    t0 = time.perf_counter()
+    X = session_stream(seed)
+    world_s = time.perf_counter() - t0
+    ours = _timed_run(X)
+    with _old_paths(one_thread=True):
+        old_one = _timed_run(X)
+    with _old_paths(one_thread=False):
+        old = _timed_run(X)
+    stream_s = X.shape[0] / RATE_HZ
+    lrn = ours["learner"]
+    print(f"learner on a learning session's stream: experiment seed {seed}, session 1 "
+          f"(Avoid + Wander), {X.shape[0]} samples x {X.shape[1]} dims = {stream_s:.0f} s at "
+          f"{RATE_HZ:.0f} Hz (world {world_s:.1f} s)")
+    print(f"  {'':38s} {'CPU s':>6s} {'wall s':>7s} {'x real time (CPU, wall)':>24s}")
+    for name, run in (("ours", ours), ("old paths, OpenBLAS default threads", old),
+                      ("old paths, one BLAS thread", old_one)):
+        print(f"  {name:38s} {run['cpu']:6.2f} {run['wall']:7.2f} "
+              f"{stream_s / run['cpu']:14.0f}x {stream_s / run['wall']:6.0f}x")
+    met = stream_s / ours["cpu"] >= TARGET_RTF and stream_s / ours["wall"] >= TARGET_RTF
+    print(f"  target {TARGET_RTF:.0f}x real time (<= {stream_s / TARGET_RTF:.0f} s): "
+          f"{'met' if met else 'NOT met'}; old paths / ours: "
+          f"{old['cpu'] / ours['cpu']:.2f}x CPU, {old['wall'] / ours['wall']:.2f}x wall "
+          f"(default threads), {old_one['cpu'] / ours['cpu']:.2f}x CPU (one thread)")
+    print(f"  change points {lrn.stats['change_points']} ({lrn.stats['windows']} acted on), "
+          f"CMD calls {lrn.stats['cmd_calls']} ({ours['kernel_calls']} kernel calls), "
+          f"long-term concepts {len(lrn.long_term)}")
+    for name, run in (("ours", ours), ("old, default threads", old)):
+        rest = run["cpu"] - run["detect"] - run["match"] - run["cmd"]
+        print(f"  CPU split, {name:20s}: detector {run['detect']:.2f} s, matching "
+              f"{run['match']:.2f} s, CMD {run['cmd']:.2f} s (kernel {run['kernel']:.2f} s), "
+              f"rest {rest:.2f} s")
+    same = _same_results(ours, old_one)
+    print(f"  same events, memories and counters as the old paths on one thread, bit for bit: "
+          f"{same}; as with default threads: {_same_results(ours, old)}")
+    return {"samples": int(X.shape[0]), "world_s": world_s, "same": same,
+            **{f"{k}_{name}": run[k] for name, run in (("ours", ours), ("old", old),
+                                                       ("old_one", old_one))
+               for k in ("cpu", "wall", "detect", "match", "cmd", "kernel")}}
+
+
 PAPER_READINGS = (
     {},
     {"cmd_metric": "squared"},
@@ -226,7 +461,7 @@ def recovered(stream, lrn) -> bool:
 
 
 def ablation(seeds=range(6)) -> dict:
-    """Part 4: each switch's paper reading, one at a time, on planted streams."""
+    """Part 5: each switch's paper reading, one at a time, on planted streams."""
     from smcl.learner import ConceptLearner
 
     streams = [planted_motifs(l_min=40, n_occurrences=10, seed=s) for s in seeds]
@@ -247,6 +482,7 @@ def ablation(seeds=range(6)) -> dict:
 def main() -> None:
     kernel()
     learner()
+    session()
     if os.environ.get("BENCH_LEARNER_ABLATION"):
         ablation()
 
