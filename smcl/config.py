@@ -104,6 +104,14 @@ class LearnerConfig:
         the algorithm comes from (Catalano et al.). ``"squared"``: the mean point-wise distance
         itself (the paper's definition of point-wise distance); with zeta = 0.2 it admits pairs
         about five times as far apart.
+    scale_quantile : float
+        Which distance is CMD's ``d_x`` in the threshold ``zeta (d_x - d_n) + d_n``, per
+        dimension: the ``q``-quantile of the distances of all pairs of ŵ-long subsequences of the
+        two windows, estimated on a fixed 64 x 64 lattice of pairs. 1.0 is the paper's: the
+        maximum (exact, from the kernel). Default 0.97: on the robot's stream the maximum comes
+        from the few pairs where one side spins in place at full speed or faces a wall head on,
+        which sets a threshold that admits every type of surface; docs/learner.md has the
+        measured effect.
     hankel_window : int or None
         Length w of each Hankel column (Algorithm 1's M); None means ``l_min // 10`` (paper: 12).
     hankel_columns : int or None
@@ -180,6 +188,7 @@ class LearnerConfig:
     combine: str = "verify"
     max_seeds: int = 1
     cmd_metric: str = "euclidean"
+    scale_quantile: float = 0.97
     # --- change point discovery (RSST)
     hankel_window: int | None = None
     hankel_columns: int | None = None
@@ -331,6 +340,10 @@ class LearnerConfig:
         if self.cmd_metric not in ("euclidean", "squared"):
             raise ConfigError(
                 f"cmd_metric must be 'euclidean' or 'squared', got {self.cmd_metric!r}"
+            )
+        if not (isinstance(self.scale_quantile, (int, float)) and 0 < self.scale_quantile <= 1):
+            raise ConfigError(
+                f"scale_quantile must be a number in (0, 1], got {self.scale_quantile!r}"
             )
         if not _is_int(self.max_seeds) or self.max_seeds < 1:
             raise ConfigError(f"max_seeds must be an integer >= 1, got {self.max_seeds!r}")

@@ -325,7 +325,7 @@ class ConceptLearner:
             self._w.as_list(), window, n_sensors=c.n_sensors, l_min=c.l_min, l_max=c.l_max,
             w_hat=c.w_hat, zeta=c.zeta, all_windows=c.cmd_all_windows, extension=c.extension,
             combine=c.combine, max_seeds=c.max_seeds, metric=c.cmd_metric,
-            explained=self._explained, seed_span=self._seed_span(),
+            scale_quantile=c.scale_quantile, explained=self._explained, seed_span=self._seed_span(),
             complete_motor=c.complete_motor,
         )
         self.stats["perceptual_dropped"] += result.dropped["perceptual"]

@@ -148,6 +148,7 @@ def constrained_motif_discovery(
     lag_tol: int | None = None,
     seed_span: tuple[int, int] | None = None,
     complete_motor: bool = False,
+    scale_quantile: float = 1.0,
     explained: Callable[[tuple[int, int]], bool] | None = None,
 ) -> CMDResult:
     """Run CMD (Algorithm 2) of a new window against the windows of the working memory.
@@ -203,6 +204,9 @@ def constrained_motif_discovery(
         A sensorimotor motif takes every motor dimension, also those whose own test failed over
         its frame, so that its concept holds (and is matched on) the whole motor command. False
         (the paper's): only the dimensions that passed, plus the constant ones put back.
+    scale_quantile : float
+        ``d_x`` of line 12 is this quantile of the ŵ-long pair distances (`pair_quantile`);
+        1.0 (the paper's) is their maximum.
     explained : callable, optional
         ``explained((start, stop))`` says whether a stretch of the stream already belongs to a
         concept. A sensorimotor motif one of whose instances is explained is dropped (counted in
@@ -233,7 +237,8 @@ def constrained_motif_discovery(
     for w in working:
         result.compared += 1
         motifs = _pair_motifs(new, w, n_sensors, l_min, l_max, w_hat, zeta, extension, combine,
-                              max_seeds, metric, lag_tol, seed_span, complete_motor)
+                              max_seeds, metric, lag_tol, seed_span, complete_motor,
+                              scale_quantile)
         found = False
         for motif in motifs:
             if motif.kind != "sensorimotor":
@@ -259,7 +264,8 @@ def constrained_motif_discovery(
 
 
 def _pair_motifs(new, w, n_sensors, l_min, l_max, w_hat, zeta, extension, combine, max_seeds,
-                 metric, lag_tol, seed_span=None, complete_motor=False) -> list[Motif]:
+                 metric, lag_tol, seed_span=None, complete_motor=False,
+                 scale_quantile=1.0) -> list[Motif]:
     dims = np.flatnonzero(~new.constant & ~w.constant)
     shift = new.start - w.start  # stream(w_new[i]) - stream(w[j]) = shift + i - j
     exclude = (shift - l_min, shift + l_min)
@@ -276,6 +282,8 @@ def _pair_motifs(new, w, n_sensors, l_min, l_max, w_hat, zeta, extension, combin
         if not finite.any():
             continue
         d_min = float(d_rows[finite].min())
+        if scale_quantile < 1.0:
+            d_max = max(pair_quantile(a, b, w_hat, scale_quantile), d_min)
         threshold = _threshold(d_min, d_max, zeta, metric)  # line 12
         thresholds[int(k)] = threshold
         if seed_span is not None:
@@ -292,6 +300,26 @@ def _pair_motifs(new, w, n_sensors, l_min, l_max, w_hat, zeta, extension, combin
         groups = _verify(dim_motifs, new, w, thresholds, w_hat)
     return [m for m in (_motif(g, new, w, n_sensors, l_min, shift, complete_motor)
                         for g in groups) if m]
+
+
+#: pairs per side of the lattice `pair_quantile` estimates a quantile on
+QUANTILE_LATTICE = 64
+
+
+def pair_quantile(a: np.ndarray, b: np.ndarray, m: int, q: float) -> float:
+    """Return the ``q``-quantile of the mean point-wise distances of a's and b's m-long pairs.
+
+    Estimated on the pairs of a fixed lattice: `QUANTILE_LATTICE` evenly spaced starts in each
+    series (all of them when there are fewer), so the estimate is deterministic and costs
+    ``64 * 64 * m`` operations whatever the windows' lengths.
+    """
+    ia = np.unique(np.linspace(0, a.size - m, QUANTILE_LATTICE).round().astype(np.intp))
+    ib = np.unique(np.linspace(0, b.size - m, QUANTILE_LATTICE).round().astype(np.intp))
+    steps = np.arange(m)
+    sa = a[ia[:, None] + steps]  # (na, m)
+    sb = b[ib[:, None] + steps]
+    d = ((sa[:, None, :] - sb[None, :, :]) ** 2).mean(axis=2)
+    return float(np.quantile(d, q))
 
 
 def same_instance(a: tuple[int, int], b: tuple[int, int]) -> bool:
