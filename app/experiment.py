@@ -38,7 +38,7 @@ from app.behaviors import Avoid, Wander
 from app.scoring import TYPES, Recognition, categorise, interactions, most_active, score_concept
 from app.session import Session
 from app.world import WorldConfig
-from smcl.concept_behavior import ConceptBehavior, ConceptBehaviorConfig
+from smcl.concept_behavior import TRIGGERS, ConceptBehavior, ConceptBehaviorConfig
 from smcl.config import LearnerConfig
 from smcl.errors import ConfigError
 from smcl.learner import ConceptLearner
@@ -415,7 +415,8 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
         "protocol": {"sessions": cfg.sessions, "learn_every": cfg.learn_every,
                      "minutes": cfg.minutes, "seed": cfg.seed, "memory": cfg.memory,
                      "merge_partials": cfg.merge_partials, "horizon": cfg.behavior.horizon,
-                     "trigger": cfg.behavior.trigger, "workers": cfg.workers},
+                     "trigger": cfg.behavior.trigger, "track_length": cfg.behavior.track_length,
+                     "scale_quantile": cfg.learner.scale_quantile, "workers": cfg.workers},
         "learning_sessions": rows,
         "recognition": rec,
         "partial_over_full": {"steps": partial_over_full, "contested_steps": contested,
@@ -449,7 +450,8 @@ def format_table(result: dict) -> str:
     lines = [
         f"smcl experiment: {p['sessions']} sessions of {p['minutes']:g} simulated minutes, "
         f"learner in every {p['learn_every']}th (memory: {p['memory']}, trigger: {p['trigger']}, "
-        f"horizon: {p['horizon']}, merge partials: {p['merge_partials']}, seed {p['seed']})",
+        f"track length: {p.get('track_length')}, horizon: {p['horizon']}, CMD d_x quantile: "
+        f"{p.get('scale_quantile')}, merge partials: {p['merge_partials']}, seed {p['seed']})",
         "",
         f"{'learning session':>16} {'basic (of 4)':>13} {'extra':>6} {'partial':>8} "
         f"{'(unmerged)':>10} {'duplicate':>10} {'types learned'}",
@@ -520,14 +522,21 @@ def add_arguments(parser) -> None:
                         help="fresh learner per block of sessions, or one lifelong learner")
     parser.add_argument("--workers", type=int, default=None,
                         help="processes for independent sessions (default: up to 2 cores)")
-    parser.add_argument("--trigger", choices=("start_match", "loop"), default=d.behavior.trigger,
-                        help="when a concept behavior starts its replay")
+    parser.add_argument("--trigger", choices=TRIGGERS, default=d.behavior.trigger,
+                        help="when a concept behavior starts its replay (track: follow the "
+                             "phase of the last --track-length samples)")
+    parser.add_argument("--track-length", type=int, default=d.behavior.track_length,
+                        help="samples a tracking concept behavior aligns at each step")
+    parser.add_argument("--quantile", type=float, default=d.learner.scale_quantile,
+                        help="CMD's d_x: this quantile of the pair distances (1 = the "
+                             "paper's maximum)")
     parser.add_argument("--l-min", type=int, default=d.learner.l_min,
                         help="shortest concept in samples (paper: 120 = 6 s); the other lengths "
                              "follow it as in the paper")
     parser.add_argument("--horizon", type=int, default=d.behavior.horizon,
                         help="time constant (steps) of a concept behavior's prediction error; "
-                             "0 = the paper's mean since the replay started")
+                             "0 = the paper's mean since the replay started (default 1 with "
+                             "track; 40 measured best with start_match)")
     parser.add_argument("--merge-partials", action="store_true",
                         help="fold concepts that are part of a longer one into it before "
                              "evaluation (smcl.subsumption)")
@@ -544,11 +553,13 @@ def config_from_args(args) -> ExperimentConfig:
     kwargs = {}
     if args.workers is not None:
         kwargs["workers"] = args.workers
-    behavior = ConceptBehaviorConfig(trigger=args.trigger, horizon=args.horizon or None)
+    behavior = ConceptBehaviorConfig(trigger=args.trigger, horizon=args.horizon or None,
+                                     track_length=args.track_length)
     return ExperimentConfig(sessions=args.sessions, learn_every=args.learn_every,
                             minutes=args.minutes, seed=args.seed, memory=args.memory,
                             merge_partials=args.merge_partials, behavior=behavior,
-                            save_dir=args.save_dir, learner=LearnerConfig(l_min=args.l_min),
+                            save_dir=args.save_dir, learner=LearnerConfig(l_min=args.l_min,
+                                                          scale_quantile=args.quantile),
                             **kwargs)
 
 

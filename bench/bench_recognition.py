@@ -24,12 +24,14 @@ from app.session import Session
 from smcl.concept_behavior import ConceptBehavior, ConceptBehaviorConfig
 
 SETTINGS = {
-    "paper (horizon=None, sensors)": ConceptBehaviorConfig(horizon=None),
-    "horizon=40 (default)": ConceptBehaviorConfig(),
-    "horizon=40, sensorimotor": ConceptBehaviorConfig(compare="sensorimotor"),
-    "horizon=100": ConceptBehaviorConfig(horizon=100),
-    "track 40": ConceptBehaviorConfig(trigger="track"),
-    "track 80": ConceptBehaviorConfig(trigger="track", track_length=80),
+    "paper (start_match, horizon=None)": ConceptBehaviorConfig(trigger="start_match",
+                                                                 horizon=None),
+    "start_match, horizon=40": ConceptBehaviorConfig(trigger="start_match", horizon=40),
+    "start_match, h=40, sensorimotor": ConceptBehaviorConfig(trigger="start_match", horizon=40,
+                                                             compare="sensorimotor"),
+    "track 20 (default)": ConceptBehaviorConfig(),
+    "track 40": ConceptBehaviorConfig(track_length=40),
+    "track 20, horizon=40": ConceptBehaviorConfig(horizon=40),
 }
 
 

@@ -10,9 +10,10 @@ so a lies in (0, 0.5]: it goes up and down with the concept's ability to predict
 
 The paper does not say when a concept behavior starts (or restarts) its replay. A fresh replay has
 d = 0, hence a = 0.5, and would beat Wander (0.1) at once whatever the robot senses. The trigger is
-therefore a choice (``ConceptBehaviorConfig.trigger``):
+therefore a choice (``ConceptBehaviorConfig.trigger``); ``"track"`` measured best
+(docs/experiment.md):
 
-``"start_match"`` (default)
+``"start_match"``
     An idle behavior watches the last ``k`` perceived samples; when they lie within tolerance of
     the first ``k`` samples of the concept (on its sensor dimensions), the replay starts at step
     ``k`` with those ``k`` distances already counted. A concept whose sensors start silent (the
@@ -24,7 +25,7 @@ therefore a choice (``ConceptBehaviorConfig.trigger``):
 ``"loop"``
     The most literal reading of the paper: the replay runs from the first step, restarts at the
     end, and never idles.
-``"track"`` (ours)
+``"track"`` (ours, default)
     The replay follows the robot's phase within the concept: at every step the last
     ``track_length`` perceived samples are aligned with the concept at their best offset (the
     pattern matcher's sliding distance), the replay position is the sample after that stretch,
@@ -41,9 +42,9 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 
 from smcl.behavior import Behavior
-from smcl.distance import _sliding_distance
 from smcl.errors import ConfigError, check_vector
 
 TRIGGERS = ("start_match", "loop", "track")
@@ -64,8 +65,8 @@ class ConceptBehaviorConfig:
 
     Parameters
     ----------
-    trigger : {"start_match", "loop"}
-        When a replay starts; see the module docstring.
+    trigger : {"track", "start_match", "loop"}
+        When a replay starts and where it is; see the module docstring. Default ``"track"``.
     compare : {"sensorimotor", "sensors"}
         What the prediction error is measured on. ``"sensors"`` (default) is the paper's reading:
         the perceived sensors against the concept's, on its sensor dimensions.
@@ -84,23 +85,27 @@ class ConceptBehaviorConfig:
     abort_distance : float
         A running replay whose mean distance exceeds this is abandoned (``start_match`` only).
     track_length : int
-        Samples aligned at each step with ``trigger="track"``.
+        Samples aligned at each step with ``trigger="track"`` (default 20 = 1 s; 10 to 40
+        measured within 1.5 points of each other, 80 worse: docs/experiment.md).
     horizon : int or None
         None (the paper): ``d`` is the distance summed since the replay started over the steps
-        executed since. An integer H (ours, default 40 = 2 s): ``d`` is an exponentially
-        weighted mean with a time constant of H steps, so that the activation follows how well
-        the concept predicts *now*, not the average since its start (where every concept of an
-        approach looks alike). Measured gain: docs/experiment.md.
+        executed since. An integer H (ours): ``d`` is an exponentially weighted mean with a time
+        constant of H steps, so that the activation follows how well the concept predicts
+        *now*, not the average since its start (where every concept of an approach looks
+        alike). With ``"track"`` each step's distance is already that of the last
+        ``track_length`` samples at their best phase, and H = 1 (default: no further
+        averaging) measured best; with ``"start_match"`` H = 40 (2 s) did. Measured:
+        docs/experiment.md.
     """
 
-    trigger: str = "start_match"
+    trigger: str = "track"
     compare: str = "sensors"
     start_length: int = 10
     start_tolerance: float = 0.05
     silence_level: float = 0.02
     abort_distance: float = 1.0
-    horizon: int | None = 40
-    track_length: int = 40
+    horizon: int | None = 1
+    track_length: int = 20
 
     def __post_init__(self) -> None:
         """Reject settings that cannot work."""
@@ -178,6 +183,7 @@ class ConceptBehavior(Behavior):
         active = np.flatnonzero(np.any(self._predicted > self.config.silence_level, axis=1))
         # index of the concept's onset when its sensors start silent, else None
         self._onset = int(active[0]) if active.size and active[0] > 0 else None
+        self._window_cache: np.ndarray | None = None
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -256,18 +262,33 @@ class ConceptBehavior(Behavior):
             self.activation = 0.0
             self.command = np.zeros(self.n_motors)
             return
-        # mean point-wise distance (summed over dims) of the recent stretch at every offset
-        d = _sliding_distance(self._predicted, recent)
+        # mean point-wise distance (summed over dims) of the recent stretch at every offset:
+        # direct, (L - k + 1) x k x dims products, cheaper than an FFT at these sizes
+        d = np.einsum("okd->o", (self._windows(k) - recent[None]) ** 2) * (1.0 / k)
         offset = int(np.argmin(d))
         position = min(offset + k, self.length - 1)
         if self.replay_step is None:
             self.replays_started += 1
         self.replay_step = position
         self._executing = offset + k - 1
-        self._distance_sum, self._steps = float(d[offset]), 1
+        # d: the aligned stretch's mean distance, averaged over steps like a replay's (the
+        # running mean since tracking began with horizon=None, else an exponential mean)
+        if self.config.horizon is not None:
+            keep = 1.0 - 1.0 / self.config.horizon
+            self._distance_sum *= keep
+            self._steps *= keep
+        self._distance_sum += float(d[offset])
+        self._steps += 1
         self.command = np.zeros(self.n_motors)
         self.command[self._motor_idx] = self._motors[position]
-        self.activation = activation_of(float(d[offset]))
+        self.activation = activation_of(self._distance_sum / self._steps)
+
+    def _windows(self, k: int) -> np.ndarray:
+        """Return the concept's k-long stretches of predicted sensors, (L - k + 1, k, dims)."""
+        if self._window_cache is None or self._window_cache.shape[1] != k:
+            view = sliding_window_view(self._predicted, k, axis=0)  # (L - k + 1, dims, k)
+            self._window_cache = np.ascontiguousarray(view.transpose(0, 2, 1))
+        return self._window_cache
 
     def executed(self, command: np.ndarray) -> None:
         """Add the motor part of the prediction error of the sample just executed.

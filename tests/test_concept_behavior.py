@@ -1,3 +1,4 @@
+from dataclasses import replace
 from types import SimpleNamespace
 
 import numpy as np
@@ -7,6 +8,8 @@ from smcl import Arbiter, Behavior, ConfigError, InputError
 from smcl.concept_behavior import ConceptBehavior, ConceptBehaviorConfig, activation_of
 
 N_S, N_M = 3, 2
+#: the replay that runs forward from a start (the default is "track")
+START = ConceptBehaviorConfig(trigger="start_match", horizon=40)
 
 
 def bump_concept(cid=1, length=40, height=0.8):
@@ -37,7 +40,7 @@ def test_activation_formula_and_range():
 
 def test_silent_start_concept_idles_in_free_space_and_fires_at_onset():
     c = bump_concept()
-    b = ConceptBehavior(c, N_S, N_M)
+    b = ConceptBehavior(c, N_S, N_M, START)
     acts, _ = feed(b, np.zeros(100))
     assert np.all(acts == 0) and b.replays_started == 0
     # the same bump the concept holds: replay starts at the onset and predicts perfectly
@@ -53,7 +56,7 @@ def test_silent_start_concept_idles_in_free_space_and_fires_at_onset():
 
 def test_activation_ranks_the_concept_that_predicts_better():
     good, bad = bump_concept(1, height=0.8), bump_concept(2, height=0.3)
-    bg, bb = ConceptBehavior(good, N_S, N_M), ConceptBehavior(bad, N_S, N_M)
+    bg, bb = ConceptBehavior(good, N_S, N_M, START), ConceptBehavior(bad, N_S, N_M, START)
     signal = np.concatenate([np.zeros(10), good.center[:, 0]])
     rng = np.random.default_rng(0)
     signal = np.clip(signal + np.where(signal > 0, rng.normal(0, 0.02, signal.size), 0), 0, 1)
@@ -68,7 +71,8 @@ def test_start_match_for_a_concept_that_starts_active_and_abort():
     t = np.arange(30)
     center = np.stack([0.5 + 0.01 * t, np.full(30, 0.5), np.full(30, -0.5)], axis=1)
     c = SimpleNamespace(id=7, center=center, dims=(1, 3, 4))
-    cfg = ConceptBehaviorConfig(start_length=5, start_tolerance=0.01, abort_distance=0.05)
+    cfg = ConceptBehaviorConfig(trigger="start_match", start_length=5, start_tolerance=0.01,
+                                abort_distance=0.05)
     b = ConceptBehavior(c, N_S, N_M, cfg)
     for v in center[:, 0]:
         b.step(np.array([0.0, v, 0.0]), 0.0)
@@ -121,8 +125,8 @@ def test_horizon_forgets_an_early_mismatch_the_paper_reading_keeps():
     signal = c.center[:, 0].copy()
     onset = int(np.flatnonzero(c.center[:, 0] > 0.02)[0])
     signal[onset + 3 : 30] += 0.5  # a bad start, then a perfect prediction
-    paper = ConceptBehavior(c, N_S, N_M, ConceptBehaviorConfig(horizon=None))
-    ours = ConceptBehavior(c, N_S, N_M, ConceptBehaviorConfig(horizon=20))
+    paper = ConceptBehavior(c, N_S, N_M, ConceptBehaviorConfig(trigger="start_match", horizon=None))
+    ours = ConceptBehavior(c, N_S, N_M, ConceptBehaviorConfig(trigger="start_match", horizon=20))
     ap, _ = feed(paper, signal)
     ao, _ = feed(ours, signal)
     assert ap[150] < ao[150]
@@ -134,16 +138,16 @@ def test_horizon_forgets_an_early_mismatch_the_paper_reading_keeps():
 
 def test_sensorimotor_comparison_counts_the_executed_command():
     c = bump_concept()
-    sensors = ConceptBehavior(c, N_S, N_M, ConceptBehaviorConfig(compare="sensors"))
-    both = ConceptBehavior(c, N_S, N_M, ConceptBehaviorConfig(compare="sensorimotor"))
+    sensors = ConceptBehavior(c, N_S, N_M, replace(START, compare="sensors"))
+    both = ConceptBehavior(c, N_S, N_M, replace(START, compare="sensorimotor"))
     for b in (sensors, both):
         for v in c.center[:, 0]:
             b.step(np.array([v, 0.0, 0.0]), 0.0)
             b.executed(np.array([-1.0, -1.0]))  # far from the concept's (0.3, 1.0)
     assert sensors.replays_started == both.replays_started == 1
     assert sensors.mean_distance is None and both.mean_distance is None  # both ran to the end
-    s2 = ConceptBehavior(c, N_S, N_M, ConceptBehaviorConfig(compare="sensors"))
-    b2 = ConceptBehavior(c, N_S, N_M, ConceptBehaviorConfig(compare="sensorimotor"))
+    s2 = ConceptBehavior(c, N_S, N_M, replace(START, compare="sensors"))
+    b2 = ConceptBehavior(c, N_S, N_M, replace(START, compare="sensorimotor"))
     for b in (s2, b2):
         for v in c.center[:20, 0]:
             b.step(np.array([v, 0.0, 0.0]), 0.0)
