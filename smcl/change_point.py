@@ -31,10 +31,12 @@ from smcl.errors import InputError, check_matrix, check_vector
 
 __all__ = ["RSST", "ChangeDetector", "ChangePoint", "rsst"]
 
-#: samples scored per chunk in the batch path (bounds its memory to a few tens of MB)
-_CHUNK = 2048
-#: the batch path splits a series into two chunks from twice this many samples (two threads)
-_MIN_CHUNK = 256
+#: samples x dimensions per chunk of the batch path: arrays of about 1 MB, which the allocator
+#: reuses from chunk to chunk (2048 samples x 10 dimensions faulted in 9,500 fresh pages per
+#: 3000-sample call, 14 % of its time; 512 x 10 none)
+_CHUNK_CELLS = 5120
+#: fewest samples in a chunk; from twice this many there are at least two (two threads)
+_MIN_CHUNK = 64
 #: relative floor added to eigenvalues before taking logs (rank of noise-free, rank-deficient
 #: windows is then found exactly; 1e-6 of the mean eigenvalue is far below any noise)
 _LOG_FLOOR = 1e-6
@@ -81,7 +83,9 @@ def _stats(win: np.ndarray, config: LearnerConfig) -> dict[str, np.ndarray]:
     steps.sort(axis=1)
     keep = max(1, span - 3)
     return {
-        "mean": mean, "std": np.sqrt(var), "slope": centred @ (u / (u @ u)),
+        # einsum, not BLAS: BLAS sums a row differently by its position in the batch, which
+        # would make the scores depend, by rounding, on how the series is chunked
+        "mean": mean, "std": np.sqrt(var), "slope": np.einsum("ij,j->i", centred, u / (u @ u)),
         "spread": steps[:, :keep].sum(axis=1) * (1.0 / keep),
         "silent": np.einsum("ij,ij->i", win, win) * (1.0 / span) <= config.silence_energy,
         "flat": var <= config.silence_energy,
@@ -473,7 +477,7 @@ def rsst(X, config: LearnerConfig | None = None, *, workers: int = 2) -> np.ndar
     if last < first:
         return out
     Xt = np.ascontiguousarray(X.T)
-    bounds = _chunk_bounds(first, last + 1)
+    bounds = _chunk_bounds(first, last + 1, d)
 
     def score(i: int) -> None:
         t0, t1 = bounds[i], bounds[i + 1]
@@ -502,16 +506,16 @@ def _usable_cpus() -> int:
         return os.cpu_count() or 1
 
 
-def _chunk_bounds(lo: int, hi: int) -> list[int]:
-    """Return the bounds of the chunks of samples ``lo .. hi-1`` that `rsst` scores.
+def _chunk_bounds(lo: int, hi: int, d: int) -> list[int]:
+    """Return the bounds of the chunks of samples ``lo .. hi-1`` of a ``d``-dimensional series.
 
-    Chunks hold at most `_CHUNK` samples, and there is an even number of them from
-    ``2 * _MIN_CHUNK`` samples on (two threads then share the work evenly). The split
-    depends on the length only, never on the number of threads, so that a threaded run
-    computes exactly the chunks of a serial one.
+    Chunks hold at most ``_CHUNK_CELLS // d`` samples (at least `_MIN_CHUNK`), and there is an
+    even number of them from ``2 * _MIN_CHUNK`` samples on (two threads then share the work
+    evenly). The split depends on the series' shape only, never on the number of threads, so
+    that a threaded run computes exactly the chunks of a serial one.
     """
     n = hi - lo
-    parts = -(-n // _CHUNK)
+    parts = -(-n // max(_MIN_CHUNK, _CHUNK_CELLS // d))
     if parts % 2 and n >= 2 * _MIN_CHUNK:
         parts += 1
     return [lo + (n * i) // parts for i in range(parts + 1)]

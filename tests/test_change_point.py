@@ -93,20 +93,21 @@ def test_streaming_equals_batch_other_readings(name):
 def test_threaded_batch_equals_serial_bit_for_bit(name, monkeypatch):
     monkeypatch.setattr(change_point, "_usable_cpus", lambda: 2)  # threads even on one CPU
     X, _ = planted_changes(1500, 10, n_changes=6, seed=13)
-    assert len(change_point._chunk_bounds(23, 1478)) - 1 == 2  # two chunks: two threads
+    assert len(change_point._chunk_bounds(23, 1478, 10)) - 1 == 4  # four chunks, two threads
     threaded = rsst(X, CONFIGS[name], workers=2)
     assert threaded.max() > 0
     np.testing.assert_array_equal(threaded, rsst(X, CONFIGS[name], workers=1))
 
 
-def test_batch_does_not_depend_on_the_chunks(monkeypatch):
-    """Up to rounding: BLAS kernels sum a row differently by its position in the batch (measured:
-    1 score in 15,000 moves by 4e-17), which is why the chunks never depend on `workers`."""
+@pytest.mark.parametrize("name", ["smcl", "paper"])
+def test_batch_does_not_depend_on_the_chunks(name, monkeypatch):
+    """Bit for bit on our machine; up to rounding asserted (array alignment may steer SIMD)."""
     X, _ = planted_changes(1500, 10, n_changes=6, seed=14)
-    whole = rsst(X, workers=1)
-    monkeypatch.setattr(change_point, "_CHUNK", 97)  # 15 chunks, none a multiple of the stride
-    np.testing.assert_allclose(rsst(X, workers=1), whole, rtol=0, atol=1e-15)
-    np.testing.assert_array_equal(rsst(X, workers=2), rsst(X, workers=1))
+    whole = rsst(X, CONFIGS[name], workers=1)
+    monkeypatch.setattr(change_point, "_CHUNK_CELLS", 970)  # 97 samples: no multiple of 4
+    assert len(change_point._chunk_bounds(23, 1478, 10)) - 1 == 16
+    np.testing.assert_allclose(rsst(X, CONFIGS[name], workers=1), whole, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(rsst(X, CONFIGS[name], workers=2), whole, rtol=0, atol=1e-15)
 
 
 def test_workers_must_be_positive():
