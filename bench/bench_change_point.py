@@ -189,10 +189,14 @@ def main():
         print(f"ratios against SMCL_BENCH_OLD: batch {t_batch / t_old:.2f}x "
               f"(serial {t_serial / t_old:.2f}x), stream "
               f"{t_stream / stream_rate['old stream']:.2f}x")
-    same = np.array_equal(rsst(X, default), rsst(X, default, workers=1))
-    print(f"threaded == serial, bit for bit: {same}"
-          + ("" if old is None else
-             f"; == SMCL_BENCH_OLD: {np.array_equal(rsst(X, default), old.rsst(X, default))}"))
+    ours = rsst(X, default)
+    print(f"threaded == serial, bit for bit: {np.array_equal(ours, rsst(X, default, workers=1))}")
+    if old is not None:
+        found = [(cp.t, cp.dims) for cp in ChangeDetector(default).process(X)]
+        found_old = [(cp.t, cp.dims) for cp in old.ChangeDetector(default).process(X)]
+        print(f"against SMCL_BENCH_OLD: batch scores differ by at most "
+              f"{np.abs(ours - old.rsst(X, default)).max():.1e}; announcements (t, dims) "
+              f"{'identical' if found == found_old else 'DIFFERENT'} ({len(found)} changes)")
     print(f"load average before / after: {load[0]:.2f} / {os.getloadavg()[0]:.2f} "
           f"({os.cpu_count()} CPUs)")
     silent = np.zeros_like(X)
