@@ -31,10 +31,9 @@ from smcl.errors import InputError, check_matrix, check_vector
 
 __all__ = ["RSST", "ChangeDetector", "ChangePoint", "rsst"]
 
-#: samples x dimensions per chunk of the batch path: arrays of about 1 MB, which the allocator
-#: reuses from chunk to chunk (2048 samples x 10 dimensions faulted in 9,500 fresh pages per
-#: 3000-sample call, 14 % of its time; 512 x 10 none)
-_CHUNK_CELLS = 5120
+#: samples x dimensions per chunk of the batch path (1024 samples of 10 dimensions: arrays of a
+#: few MB; four chunks of a 3000-sample series, so that two threads stay busy)
+_CHUNK_CELLS = 10240
 #: fewest samples in a chunk; from twice this many there are at least two (two threads)
 _MIN_CHUNK = 64
 #: relative floor added to eigenvalues before taking logs (rank of noise-free, rank-deficient
@@ -45,6 +44,11 @@ _LOG_FLOOR = 1e-6
 _SNR_LOW, _SNR_HIGH = 1.0, 2.0
 #: share of the noise floor's energy added to the discarded eigenvalues (amplitude ~nu / 3)
 _FLOOR_SHARE = 0.1
+#: ``"smcl"``: a window whose lag-1 autocorrelation is below this is decomposed in two steps,
+#: eigenvalues first (half the cost of `eigh`) and eigenvectors only once a score needs them.
+#: Measured on planted changes of every kind: all the windows whose vectors no score needed
+#: were below 0.5, and 1-3 % of those whose vectors were needed. It steers the time only.
+_EAGER_RHO = 0.5
 #: what `_stats` returns, and the part of it that `_shape` reads
 _STAT_KEYS = ("mean", "std", "slope", "spread", "silent", "flat")
 _SHAPE_STATS = ("mean", "flat", "silent")
@@ -101,7 +105,8 @@ def _shape(win: np.ndarray, stats: dict, config: LearnerConfig) -> dict[str, np.
         ``vec`` (m, w, k): the ``k`` strongest left singular vectors of the window's Hankel
         matrix, strongest first (zeros for a window without directions); ``rank`` (m,): how
         many are kept, ``l``; ``struct`` (m,): how far the kept subspace stands above the noise,
-        in [0, 1] (``"smcl"``; 1 for ``"paper"``).
+        in [0, 1] (``"smcl"``; 1 for ``"paper"``); ``todo`` (m,): windows whose ``vec`` is
+        not computed yet (`_decompose` does it from their lag-covariance ``cov`` (m, w, w)).
 
     Notes
     -----
@@ -110,7 +115,9 @@ def _shape(win: np.ndarray, stats: dict, config: LearnerConfig) -> dict[str, np.
     of Eq. 2 (our ``g = 0`` starts the future at ``t``; Eq. 2 as printed is ``g = 1``). Its left
     singular vectors are the eigenvectors of the lag-covariance ``H H^T`` (w x w), its squared
     singular values the eigenvalues ``lambda``: one stacked `numpy.linalg.eigh` for all windows
-    that are not flat.
+    that are not flat, except that in ``"smcl"`` noise-like windows (lag-1 autocorrelation
+    below 0.5) get their eigenvalues only (`numpy.linalg.eigvalsh`, half the cost) and their
+    eigenvectors later, if a score needs them (`_shape_score`): most never do.
 
     ``"paper"``: the raw window; ``l`` at the largest gap between consecutive eigenvalues (the
     paper: "largest-gap in Eigen values"); a flat window spans the constant vector, a silent one
@@ -130,6 +137,8 @@ def _shape(win: np.ndarray, stats: dict, config: LearnerConfig) -> dict[str, np.
     vec = np.zeros((m, w, k))
     rank = np.zeros(m, dtype=np.intp)
     struct = np.zeros(m)
+    todo = np.zeros(m, dtype=bool)
+    cov = np.empty((m, w, w))  # read only where todo: the other rows are never touched
     if paper:
         lone = flat & ~silent
         vec[lone, :, 0] = 1.0 / np.sqrt(w)
@@ -142,7 +151,21 @@ def _shape(win: np.ndarray, stats: dict, config: LearnerConfig) -> dict[str, np.
             sub = sub - stats["mean"][active, None]
         span = win.shape[1]
         cols = sub[:, _hankel_index(span, w)]  # (ma, n, w): the columns of H
-        lam, eig = np.linalg.eigh(np.matmul(cols.transpose(0, 2, 1), cols))  # H H^T, ascending
+        lagcov = np.matmul(cols.transpose(0, 2, 1), cols)  # H H^T
+        if paper:
+            lazy = np.zeros(len(active), dtype=bool)
+        else:  # noise-like windows (little lag-1 correlation) rarely need their vectors
+            lazy = (np.einsum("ij,ij->i", sub[:, 1:], sub[:, :-1])
+                    < _EAGER_RHO * np.einsum("ij,ij->i", sub, sub))
+        lam = np.empty((len(active), w))  # ascending
+        now, later = np.flatnonzero(~lazy), np.flatnonzero(lazy)
+        if now.size:
+            lam[now], eig = np.linalg.eigh(lagcov[now])
+            vec[active[now]] = _leading(eig, k)
+        if later.size:
+            lam[later] = np.linalg.eigvalsh(lagcov[later])
+            todo[active[later]] = True
+            cov[active[later]] = lagcov[later]
         lam = np.maximum(lam[:, ::-1], 0.0)
         if paper:
             keep = np.argmax(lam[:, :-1] - lam[:, 1:], axis=1) + 1
@@ -161,9 +184,23 @@ def _shape(win: np.ndarray, stats: dict, config: LearnerConfig) -> dict[str, np.
             struct[active] = np.clip(
                 (np.log10(np.maximum(ratio, 1e-300)) - _SNR_LOW) / (_SNR_HIGH - _SNR_LOW), 0, 1
             )
-        vec[active] = eig[:, :, : w - k - 1 : -1] if k < w else eig[:, :, ::-1]
         rank[active] = keep
-    return {"vec": vec, "rank": rank, "struct": struct}
+    return {"vec": vec, "rank": rank, "struct": struct, "todo": todo, "cov": cov}
+
+
+def _leading(eig: np.ndarray, k: int) -> np.ndarray:
+    """Return the ``k`` last columns of ascending eigenvectors ``(m, w, w)``, strongest first."""
+    w = eig.shape[-1]
+    return eig[:, :, : w - k - 1 : -1] if k < w else eig[:, :, ::-1]
+
+
+def _decompose(lent: dict, rows: np.ndarray) -> None:
+    """Fill in the eigenvectors of the windows among `rows` still waiting for them."""
+    rows = np.unique(rows[lent["todo"][rows]])
+    if rows.size:
+        _, eig = np.linalg.eigh(lent["cov"][rows])
+        lent["vec"][rows] = _leading(eig, lent["vec"].shape[-1])
+        lent["todo"][rows] = False
 
 
 @functools.lru_cache(maxsize=8)
@@ -197,32 +234,38 @@ def _outside_both(vec_b: np.ndarray, lb: np.ndarray, vec_a: np.ndarray, la: np.n
     return d_a, d_b
 
 
-def _shape_score(lent_b: dict, rows_b: np.ndarray, lent_a: dict, rows_a: np.ndarray,
-                 config: LearnerConfig) -> np.ndarray:
+def _shape_score(lent: dict, rows_b: np.ndarray, rows_a: np.ndarray, config: LearnerConfig,
+                 floor: np.ndarray | None = None) -> np.ndarray:
     """Return the subspace piece of the score of window pairs.
 
-    Pair ``i`` is the past window ``rows_b[i]`` of the analyses `lent_b` and the future window
-    ``rows_a[i]`` of `lent_a` (``vec``, ``rank``, ``struct`` as from `_shape`).
+    Pair ``i`` is the past window ``rows_b[i]`` and the future window ``rows_a[i]`` of the
+    analyses `lent` (``vec``, ``rank``, ``struct``, ``todo``, ``cov`` as from `_shape`).
 
     ``"smcl"``: ``max(d(A|B), d(B|A))`` times the larger structure weight, 0 when either
     window spans nothing. ``"paper"``: ``d(A|B)`` against the span of the ``l_B`` past
     directions, 1 when either window spans nothing (a sensor waking up or falling silent).
     Only pairs whose value is not fixed by those rules are projected, and only their
     subspaces are gathered (a silent or noise-only dimension costs next to nothing).
+
+    ``floor`` (``"smcl"``): for each pair, a value the score of its samples reaches anyway (the
+    smallest of their level and spread pieces). The piece is at most the structure weight, so
+    where the weight does not exceed the floor it cannot change a score: it is left at 0, and
+    those windows need no eigenvectors.
     """
     paper = config.rsst_variant == "paper"
-    lb, la = lent_b["rank"][rows_b], lent_a["rank"][rows_a]
+    lb, la = lent["rank"][rows_b], lent["rank"][rows_a]
     live = (lb > 0) & (la > 0)
     if paper:
         out = np.ones(len(rows_b))
     else:
-        weight = np.maximum(lent_b["struct"][rows_b], lent_a["struct"][rows_a])
-        live &= weight > 0  # no structure on either side: the angle counts for nothing
+        weight = np.maximum(lent["struct"][rows_b], lent["struct"][rows_a])
+        live &= weight > (0.0 if floor is None else floor)
         out = np.zeros(len(rows_b))
     at = np.flatnonzero(live)
     if at.size:
-        d_a, d_b = _outside_both(lent_b["vec"][rows_b[at]], lb[at],
-                                 lent_a["vec"][rows_a[at]], la[at], paper)
+        _decompose(lent, np.concatenate([rows_b[at], rows_a[at]]))
+        d_a, d_b = _outside_both(lent["vec"][rows_b[at]], lb[at],
+                                 lent["vec"][rows_a[at]], la[at], paper)
         out[at] = d_a if paper else np.maximum(d_a, d_b) * weight[at]
     return out
 
@@ -232,10 +275,27 @@ def _squash(z: np.ndarray, power: float) -> np.ndarray:
     return zp / (1.0 + zp)
 
 
-def _score(past: dict, future: dict, shape: np.ndarray, config: LearnerConfig) -> np.ndarray:
+def _evidence(past: dict, future: dict, config: LearnerConfig) -> np.ndarray | None:
+    """Return the larger of the level and spread pieces of the ``"smcl"`` score (None: paper)."""
+    if config.rsst_variant == "paper":
+        return None
+    nu = config.noise_floor
+    between = config.hankel_window + config.hankel_columns - 1 + config.hankel_gap
+    diff = future["mean"] - past["mean"]
+    detrended = diff - between * 0.5 * (past["slope"] + future["slope"])
+    tiny = 1e-300 if nu == 0 else 0.0
+    level = np.minimum(np.abs(diff), np.abs(detrended)) / (future["std"] + past["std"] + nu + tiny)
+    spread = np.abs(np.log((future["spread"] + nu + tiny) / (past["spread"] + nu + tiny)))
+    p = config.robust_power
+    return np.maximum(_squash(level / config.level_scale, p),
+                      _squash(spread / config.spread_scale, p))
+
+
+def _score(past: dict, future: dict, shape: np.ndarray, other: np.ndarray | None,
+           config: LearnerConfig) -> np.ndarray:
     """Change scores of samples from the statistics of their past (B) and future (A) windows.
 
-    ``shape`` is `_shape_score` of the same samples.
+    ``shape`` is `_shape_score` of the same samples, ``other`` their `_evidence`.
 
     Returns the ``"smcl"`` score (in [0, 1]) or the ``"paper"`` score before its running-max
     normalisation.
@@ -269,16 +329,7 @@ def _score(past: dict, future: dict, shape: np.ndarray, config: LearnerConfig) -
         raw = shape.copy()
         raw[both_silent] = 0.0
         return raw * np.abs(future["mean"] - past["mean"]) ** config.robust_power
-    nu = config.noise_floor
-    between = config.hankel_window + config.hankel_columns - 1 + config.hankel_gap
-    diff = future["mean"] - past["mean"]
-    detrended = diff - between * 0.5 * (past["slope"] + future["slope"])
-    tiny = 1e-300 if nu == 0 else 0.0
-    level = np.minimum(np.abs(diff), np.abs(detrended)) / (future["std"] + past["std"] + nu + tiny)
-    spread = np.abs(np.log((future["spread"] + nu + tiny) / (past["spread"] + nu + tiny)))
-    p = config.robust_power
-    score = np.maximum(shape, np.maximum(_squash(level / config.level_scale, p),
-                                         _squash(spread / config.spread_scale, p)))
+    score = np.maximum(shape, other)
     score[both_silent] = 0.0
     return score
 
@@ -311,10 +362,12 @@ class RSST:
     -----
     Every window of ``L = w + n - 1`` samples is analysed once: the window that starts at
     ``t + g`` is the future ``A`` (Eq. 2) of sample ``t``, the one that starts at ``t - L`` its
-    past ``B`` (Eq. 1). Analyses wait in a ring of ``g + L + stream_block + shape_stride``
-    slots, scores in a ring of ``lag + 1``: memory and time per sample are constant. Windows
+    past ``B`` (Eq. 1). Window statistics wait in a ring of ``g + L + stream_block +
+    shape_stride`` slots, subspaces in a ring of ``(g + L + stream_block) // shape_stride + 3``
+    lenders, scores in a ring of ``lag + 1``: memory and time per sample are constant. Windows
     that are silent or flat skip the eigen-decomposition; with ``shape_stride > 1`` so do all
-    windows but every ``shape_stride``-th, which lend their subspace to the next ones.
+    windows but every ``shape_stride``-th, which lend their subspace to the next ones; the
+    eigenvectors of a noise-like lender wait until a score needs them (`_shape`).
     """
 
     def __init__(self, config: LearnerConfig | None = None, *, n_dims: int | None = None):
@@ -330,13 +383,18 @@ class RSST:
         d = self.n_dims
         self._keep = span + self._block - 1  # samples that the windows of one block cover
         self._buf = np.zeros((d, 2 * self._keep))  # doubled ring: contiguous views
+        # window statistics, by window; subspaces, by lender (window k lends to k+1 .. k+stride-1
+        # when k % stride == 0): enough slots for every window a block still reads
         self._ring_len = g + span + self._block + self._stride
+        self._lend_len = (g + span + self._block) // self._stride + 3
         zero = np.zeros((1, span))
         stats = _stats(zero, self.config)
-        probe = {**stats, **_shape(zero, stats, self.config)}
-        self._shape_keys = tuple(k for k in probe if k not in stats)
+        shape = _shape(zero, stats, self.config)
         self._ring = {
-            k: np.zeros((self._ring_len, d) + v.shape[1:], dtype=v.dtype) for k, v in probe.items()
+            k: np.zeros((self._ring_len, d) + v.shape[1:], dtype=v.dtype) for k, v in stats.items()
+        }
+        self._lent = {
+            k: np.zeros((self._lend_len, d) + v.shape[1:], dtype=v.dtype) for k, v in shape.items()
         }
         self._out = np.zeros((self.lag + 1, d))
         self._runmax = np.zeros(d)
@@ -387,40 +445,33 @@ class RSST:
         wins = np.ascontiguousarray(sliding_window_view(chunk, span, axis=1).transpose(1, 0, 2))
         K, d = wins.shape[0], self.n_dims
         ks = np.arange(k_lo, k_hi + 1)
-        flat = wins.reshape(K * d, span)
-        ana = {k: v.reshape(K, d) for k, v in _stats(flat, config).items()}
-        lend = ks % self._stride == 0
-        shapes = {k: np.empty((K, d) + ring[k].shape[2:], dtype=ring[k].dtype)
-                  for k in self._shape_keys}
-        if lend.any():
-            own = wins[lend].reshape(-1, span)
-            computed = _shape(own, {k: ana[k][lend].reshape(-1) for k in _SHAPE_STATS}, config)
-            for k, v in computed.items():
-                shapes[k][lend] = v.reshape((-1, d) + v.shape[1:])
-        lender = ks - ks % self._stride
-        inside = ~lend & (lender >= k_lo)  # borrow from a lender in this block ...
-        outside = ~lend & ~inside  # ... or from one in the ring
-        for k in self._shape_keys:
-            shapes[k][inside] = shapes[k][lender[inside] - k_lo]
-            shapes[k][outside] = ring[k][lender[outside] % R]
-        ana.update(shapes)
+        ana = {k: v.reshape(K, d) for k, v in _stats(wins.reshape(K * d, span), config).items()}
         slots = ks % R
         for k, v in ana.items():
             ring[k][slots] = v
+        lend = ks % self._stride == 0
+        if lend.any():
+            own = wins[lend].reshape(-1, span)
+            computed = _shape(own, {k: ana[k][lend].reshape(-1) for k in _SHAPE_STATS}, config)
+            at = (ks[lend] // self._stride) % self._lend_len
+            for k, v in computed.items():
+                self._lent[k][at] = v.reshape((-1, d) + v.shape[1:])
         ts = ks - g
         ok = ts >= span
         if not ok.any():
             return
-        ts, fut_slots = ts[ok], slots[ok]
-        past_slots = (ts - span) % R
+        ts = ts[ok]
         m = len(ts)
-        past = {k: ring[k][past_slots].reshape(m * d) for k in _STAT_KEYS}
-        future = {k: ring[k][fut_slots].reshape(m * d) for k in _STAT_KEYS}
-        lent = {k: ring[k].reshape((R * d,) + ring[k].shape[2:]) for k in self._shape_keys}
+        past = {k: ring[k][(ts - span) % R].reshape(m * d) for k in _STAT_KEYS}
+        future = {k: ring[k][slots[ok]].reshape(m * d) for k in _STAT_KEYS}
+        Q = self._lend_len
+        lent = {k: v.reshape((Q * d,) + v.shape[2:]) for k, v in self._lent.items()}  # views
         dims = np.arange(d)
-        shape = _shape_score(lent, (past_slots[:, None] * d + dims).ravel(),
-                             lent, (fut_slots[:, None] * d + dims).ravel(), config)
-        score = _score(past, future, shape, config).reshape(m, d)
+        rows_b = ((((ts - span) // self._stride) % Q)[:, None] * d + dims).ravel()
+        rows_a = ((((ts + g) // self._stride) % Q)[:, None] * d + dims).ravel()
+        other = _evidence(past, future, config)
+        shape = _shape_score(lent, rows_b, rows_a, config, floor=other)
+        score = _score(past, future, shape, other, config).reshape(m, d)
         if config.rsst_variant == "paper":
             for i in range(m):
                 self._runmax = np.maximum(score[i], config.score_decay * self._runmax)
@@ -543,22 +594,23 @@ def _rsst_chunk(Xt: np.ndarray, t0: int, t1: int, config: LearnerConfig) -> np.n
     ana = {k: v.reshape(n_win, d) for k, v in _stats(wins.reshape(-1, span), config).items()}
     lent = _shape(wins[::stride].reshape(-1, span),
                   {k: ana[k][::stride].reshape(-1) for k in _SHAPE_STATS}, config)
-    ts = np.arange(t0, t1)
-    past, future = ts - span - c0, ts + g - c0  # window offsets from c0
-    lp, lf = past // stride, future // stride  # their lenders' offsets, in lenders
+    m = t1 - t0
+    p0, f0 = t0 - span - c0, t0 + g - c0  # window offsets from c0 of the first past, future
+    past = {k: ana[k][p0 : p0 + m].reshape(m * d) for k in _STAT_KEYS}  # views, not copies
+    future = {k: ana[k][f0 : f0 + m].reshape(m * d) for k in _STAT_KEYS}
+    other = _evidence(past, future, config)
     # one subspace comparison per distinct (past lender, future lender): both rise with t
-    new = np.ones(len(ts), dtype=bool)
+    lp, lf = (np.arange(m) + p0) // stride, (np.arange(m) + f0) // stride
+    new = np.ones(m, dtype=bool)
     new[1:] = (lp[1:] != lp[:-1]) | (lf[1:] != lf[:-1])
     starts = np.flatnonzero(new)
+    floor = None if other is None else (
+        np.minimum.reduceat(other.reshape(m, d), starts, axis=0).ravel())
     dims = np.arange(d)
     shape = _shape_score(lent, (lp[starts, None] * d + dims).ravel(),
-                         lent, (lf[starts, None] * d + dims).ravel(), config)
+                         (lf[starts, None] * d + dims).ravel(), config, floor)
     shape = shape.reshape(len(starts), d)[np.cumsum(new) - 1].ravel()
-    m = len(ts)
-    p0, f0 = past[0], future[0]  # both ranges are contiguous: views, not copies
-    return _score({k: ana[k][p0 : p0 + m].reshape(m * d) for k in _STAT_KEYS},
-                  {k: ana[k][f0 : f0 + m].reshape(m * d) for k in _STAT_KEYS},
-                  shape, config).reshape(m, d)
+    return _score(past, future, shape, other, config).reshape(m, d)
 
 
 # ---------------------------------------------------------------------------------- announcer

@@ -93,7 +93,7 @@ def test_streaming_equals_batch_other_readings(name):
 def test_threaded_batch_equals_serial_bit_for_bit(name, monkeypatch):
     monkeypatch.setattr(change_point, "_usable_cpus", lambda: 2)  # threads even on one CPU
     X, _ = planted_changes(1500, 10, n_changes=6, seed=13)
-    assert len(change_point._chunk_bounds(23, 1478, 10)) - 1 == 4  # four chunks, two threads
+    assert len(change_point._chunk_bounds(23, 1478, 10)) - 1 == 2  # two chunks, two threads
     threaded = rsst(X, CONFIGS[name], workers=2)
     assert threaded.max() > 0
     np.testing.assert_array_equal(threaded, rsst(X, CONFIGS[name], workers=1))
@@ -108,6 +108,20 @@ def test_batch_does_not_depend_on_the_chunks(name, monkeypatch):
     assert len(change_point._chunk_bounds(23, 1478, 10)) - 1 == 16
     np.testing.assert_allclose(rsst(X, CONFIGS[name], workers=1), whole, rtol=0, atol=1e-15)
     np.testing.assert_allclose(rsst(X, CONFIGS[name], workers=2), whole, rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("rho", [-np.inf, np.inf], ids=["all-eager", "all-lazy"])
+def test_lazy_eigenvectors_change_no_score(rho, monkeypatch):
+    """Noise-like windows get eigenvalues first and eigenvectors only once a score needs them:
+    deciding so for no window or for every window gives the same scores (to rounding: eigvalsh
+    and eigh round differently), in the batch and in the stream."""
+    X, _ = planted_changes(1200, 10, n_changes=6, seed=15)
+    default = rsst(X)
+    monkeypatch.setattr(change_point, "_EAGER_RHO", rho)
+    routed = rsst(X)
+    np.testing.assert_allclose(routed, default, rtol=0, atol=1e-12)
+    streamed, batch = stream_vs_batch(X, LearnerConfig())
+    np.testing.assert_allclose(streamed, batch, rtol=0, atol=1e-12)
 
 
 def test_workers_must_be_positive():
@@ -130,7 +144,8 @@ def test_state_does_not_grow():
     rng = np.random.default_rng(0)
 
     def size():
-        return sum(a.nbytes for a in (r._buf, r._runmax, r._out, *r._ring.values()))
+        return sum(a.nbytes for a in (r._buf, r._runmax, r._out, *r._ring.values(),
+                                      *r._lent.values()))
 
     for _ in range(100):
         r.update(rng.normal(size=10))
