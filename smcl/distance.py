@@ -32,7 +32,10 @@ from scipy.signal import fftconvolve
 from smcl.errors import InputError
 
 __all__ = [
+    "MotifColumns",
     "PairExtrema",
+    "RowTable",
+    "motif_extrema",
     "pointwise_distance",
     "mean_distance",
     "sliding_distance",
@@ -42,6 +45,9 @@ __all__ = [
 # Rows of the distance matrix computed at a time: a (256 x 2377) float32 block is 2.4 MB and
 # stays in cache while it is reduced (never materialise the whole matrix).
 _BLOCK_ROWS = 256
+_NEAR_PAIRS = 256  # pairs re-scored per row from float32 at most (past that, float64 first)
+_U32 = float(np.finfo(np.float32).eps) / 2  # unit roundoffs
+_U64 = float(np.finfo(np.float64).eps) / 2
 
 
 @dataclass(frozen=True)
@@ -372,63 +378,468 @@ def _sparse_row_minima(
 ) -> tuple[np.ndarray, np.ndarray, float]:
     """`_row_minima` for motif discovery, where most subsequences are flat and may not seed.
 
-    Same outputs. The per-row minima over the allowed pairs are computed as in `_row_minima`
-    (exact for the pair returned), but only the allowed rows x allowed columns block of the matrix
-    is formed. Pairs with a flat side enter ``d_max`` through the bound
-    ``d(i, j) <= (mu_i - mu_j)^2 + (s_i + s_j)^2`` (means and standard deviations of the two
-    subsequences; ``d = (mu_i - mu_j)^2 + s_i^2 + s_j^2 - 2 cov``), taken at the extreme means:
-    ``d_max`` is then at least the exact maximum and exceeds it by at most ``4 s_i s_j`` of the
-    maximising pair, small because a flat subsequence's s is at most ``flat_tol`` of its
-    window's. A silent sensor or a cruising motor is flat almost everywhere, so this costs a
-    small fraction of the dense kernel. The blocks of rows and their products are those of
-    `_row_minima`'s arithmetic on the allowed block (the same float32 numbers, so the same
-    winners); the band of trivial matches is one run of columns per row (`_fill_band_at`).
+    Every allowed row's exact minimum over the allowed columns outside the band (inf when none
+    is), its column, and ``d_max``: `motif_extrema` with every row wanted.
     """
-    na = a.shape[0] - m + 1
-    rows_a = np.flatnonzero(ok_a)
-    cols_b = np.flatnonzero(ok_b)
+    columns = MotifColumns(b, ok_b, m, exclude, want_max=True)
+    d_rows, best_j, _, d_max = motif_extrema(a, ok_a, columns)
+    return d_rows, best_j, d_max
+
+
+class MotifColumns:
+    """One dimension of a window of W as the columns of motif discovery's kernel.
+
+    Everything the kernel needs of `b` is computed once and kept while the window sits in W,
+    together with what the kernel learned of it against rows of later windows (`RowTable`, by
+    stream position: the windows of successive change points overlap, so a window of W meets
+    the same stretches of the stream again and again).
+
+    Parameters
+    ----------
+    b : numpy.ndarray
+        The dimension in the window.
+    ok_b : numpy.ndarray of bool
+        Its non-flat subsequences: only they form pairs.
+    m : int
+        ŵ.
+    band : (lo, hi) or None
+        Pairs whose stream positions differ by ``lo < q - p < hi`` are trivial matches and take
+        no part in the minima.
+    want_max : bool
+        Whether ``d_max`` is wanted.
+    mean, std : numpy.ndarray, optional
+        Mean and standard deviation of every m-long subsequence (a `Window` has them).
+    start : int
+        Stream position of ``b[0]``.
+    """
+
+    def __init__(self, b: np.ndarray, ok_b: np.ndarray, m: int, band, *, want_max: bool = False,
+                 mean: np.ndarray | None = None, std: np.ndarray | None = None,
+                 start: int = 0) -> None:
+        self.m, self.band, self.want_max, self.start = m, band, want_max, int(start)
+        self.ok = np.asarray(ok_b, dtype=bool)
+        self.cols = np.flatnonzero(self.ok)
+        # products run on b shifted by its mean and scaled to at most 1 (their sums cancel less)
+        self.shift = float(b.mean())
+        self.scale = float(np.abs(b - self.shift).max()) or 1.0
+        self.sq = self.scale * self.scale
+        b_unit = (b - self.shift) / self.scale
+        self.sub, self.raw = _windows(b_unit, m), _windows(b, m)
+        self.sum_sq = _sliding_sum(b_unit * b_unit, m)
+        self.mean, self.std, self.moment_err = _moments(b, m, mean, std)
+        self.norm = np.sqrt(self.sum_sq[self.cols])
+        self.half = 0.5 * self.sum_sq[self.cols]
+        self.norm_max = float(self.norm.max()) if self.cols.size else 0.0
+        self.half_max = float(self.half.max()) if self.cols.size else 0.0
+        self.by_mean = self.cols[np.argsort(self.mean[self.cols], kind="stable")]
+        self.mean_sorted = self.mean[self.by_mean]
+        self.std_sorted = np.sort(self.std[self.cols])
+        self.table = RowTable()
+        self._right: dict = {}
+
+    def right(self, dtype) -> np.ndarray:
+        """``[sub, -S_b / 2]`` of the allowed columns, transposed, in `dtype`."""
+        if dtype not in self._right:
+            self._right[dtype] = _augmented(self.sub[self.cols], self.sum_sq[self.cols],
+                                            right=True, dtype=dtype).T.copy()
+        return self._right[dtype]
+
+
+def motif_extrema(
+    a: np.ndarray,
+    ok_a: np.ndarray,
+    columns: MotifColumns,
+    *,
+    start: int = 0,
+    wanted: np.ndarray | None = None,
+    all_wanted: bool = True,
+    mean: np.ndarray | None = None,
+    std: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """Algorithm 2, lines 6-9, for one dimension of ``w_new`` (`a`) and of a window of W.
+
+    Parameters
+    ----------
+    a : numpy.ndarray
+        The dimension in ``w_new``.
+    ok_a : numpy.ndarray of bool
+        Its non-flat subsequences: only they form pairs.
+    columns : MotifColumns
+        The dimension in the window of W.
+    start : int
+        Stream position of ``a[0]``.
+    wanted : numpy.ndarray of bool, optional
+        The rows of `a` whose own minima are wanted (the seeds' span); all when None.
+    all_wanted : bool
+        Whether every wanted row's minimum is wanted (several seeds are tried), or only the
+        smallest of them (one seed is).
+    mean, std : numpy.ndarray, optional
+        Mean and standard deviation of every m-long subsequence of `a`.
+
+    Returns
+    -------
+    d_rows : numpy.ndarray
+        The exact minimum of every wanted allowed row (inf when the band bans all its pairs);
+        without `all_wanted`, of the wanted rows holding the smallest of them only. Other
+        entries are inf.
+    best_j : numpy.ndarray of int
+        The column of each of these minima (exact ties: the smallest column).
+    d_min : float
+        ``d_n``: the smallest distance of all allowed pairs outside the band (inf if none).
+    d_max : float
+        The largest distance of all allowed pairs, exact, or the bound of a pair with a flat
+        side when larger (see Notes); NaN unless ``columns.want_max``.
+
+    Notes
+    -----
+    ``d(i, j) = (S_a(i) + S_b(j) - 2 QT(i, j)) / m`` with the sliding sums of squares S and the
+    dot products QT; a matrix product per block of rows gives ``G = QT - S_b / 2`` (S_b rides in
+    an extra column), so that ``argmin_j d = argmax_j G``: one reduction per side, never the
+    whole matrix. The products run in float32 on the series shifted and scaled to `b`'s unit,
+    on one BLAS thread (`one_blas_thread`).
+
+    Every result is exact, whatever the BLAS rounds. Float32 gives each row an interval for its
+    minimum (and maximum): ``G`` errs by at most ``(m + 4) u (|a_i| |b_j| + S_b(j) / 2)``
+    (Euclidean norms, u the unit roundoff: the inputs' rounding and an (m + 1)-term dot
+    product). A row whose interval can hold an answer is resolved: its pairs whose ``G`` lies
+    within that bound of the row's extreme are recomputed in float64, and those within float64's
+    bound are re-scored exactly on the raw series (ties: the smallest column). A quarter of the
+    rows of a session's stream hold such near-equal pairs (near-identical stretches): without
+    this, which one won depended on the BLAS, its thread count and the product's shape.
+
+    Most rows are not computed at all. Without ``d_max`` only the wanted rows and ``d_n``, a
+    single number, are needed: a row whose subsequence's mean and standard deviation are
+    further from every column's than the smallest distance known (``d >= (mu_i - mu_j)^2 +
+    (s_i - s_j)^2``, widened by the moments' rounding) cannot hold it and is skipped; at 0
+    nothing comes below. What was computed stays in ``columns.table``.
+
+    Pairs with a flat side enter ``d_max`` through the bound ``d(i, j) <= (mu_i - mu_j)^2 +
+    (s_i + s_j)^2``, taken at the extreme means: at least their exact maximum, at most
+    ``4 s_i s_j`` above it, small because a flat subsequence's s is at most ``flat_tol`` of its
+    window's.
+    """
+    c = columns
+    ok_a = np.asarray(ok_a, dtype=bool)
+    side = _Rows(a, c, start, mean, std)
+    na = side.sub.shape[0]
+    rows = np.flatnonzero(ok_a)
+    known = c.table.rebase(side.start, na)
+    want = rows if wanted is None else rows[wanted[rows]]
+    low, low_row, high = np.inf, -1, -np.inf
+    if rows.size and c.cols.size:
+        kernel = _MotifKernel(side, c, known)
+        is_wanted = np.zeros(na, dtype=bool)
+        is_wanted[want] = True
+        if c.want_max:  # every row
+            todo = rows[~known.known[rows]]
+        else:  # the wanted rows, and those that can come below the smallest distance known
+            low, low_row = kernel.smallest(rows)
+            if np.count_nonzero(known.known[rows]) < rows.size // 2:
+                low, low_row = min((low, low_row), kernel.guess(rows))
+            rest = rows[~known.known[rows] & ~is_wanted[rows]]
+            todo = np.union1d(want[~known.known[want]],
+                              kernel.could_hold(rest, low) if low > 0.0 else rest[:0])
+        kernel.scan(todo, wanted=is_wanted[todo], all_wanted=all_wanted, low=low)
+        low, low_row = min((low, low_row), kernel.settle(want, rows, all_wanted))
+        if c.want_max:
+            high = kernel.settle_largest(rows)
     d_rows = np.full(na, np.inf)
     best_j = np.zeros(na, dtype=np.intp)
-    shift = 0.5 * (a.mean() + b.mean())
-    scale = max(float(np.abs(a - shift).max()), float(np.abs(b - shift).max())) or 1.0
-    a64 = (a - shift) / scale
-    b64 = (b - shift) / scale
-    sub_a = sliding_window_view(a64, m)
-    sub_b = sliding_window_view(b64, m)
-    mu_a, s_a = _sliding_moments(a64, m)
-    mu_b, s_b = _sliding_moments(b64, m)
-    d_max = 0.0
-    if rows_a.size and cols_b.size:
-        right_t = _augmented(sub_b[cols_b], _sliding_sum(b64 * b64, m)[cols_b], right=True)
-        right_t = right_t.T.copy()
-        left = _augmented(sub_a[rows_a], None, right=False)
-        block = np.empty((min(_BLOCK_ROWS, rows_a.size), cols_b.size), dtype=np.float32)
-        with one_blas_thread():
-            for r0 in range(0, rows_a.size, _BLOCK_ROWS):
-                rows = rows_a[r0 : r0 + _BLOCK_ROWS]
-                g = block[: rows.size]
-                np.matmul(left[r0 : r0 + _BLOCK_ROWS], right_t, out=g)
-                worst = cols_b[g.argmin(axis=1)]
-                d_max = max(d_max, float(_exact(sub_a, sub_b, rows, worst, m).max()))
-                if exclude is not None:
-                    _fill_band_at(g, rows, cols_b, exclude, -np.inf)
-                best = cols_b[g.argmax(axis=1)]
-                best_j[rows] = best
-                d_rows[rows] = _exact(sub_a, sub_b, rows, best, m)
-        if exclude is not None:
-            lag = best_j[rows_a] - rows_a
-            banned = rows_a[(lag > exclude[0]) & (lag < exclude[1])]
-            d_rows[banned] = np.inf
-    flat_a = ~ok_a
-    flat_b = ~ok_b
-    d_max = max(
-        d_max,
-        _bound(mu_a[ok_a], s_a[ok_a], mu_b[flat_b], s_b[flat_b]),
-        _bound(mu_b[ok_b], s_b[ok_b], mu_a[flat_a], s_a[flat_a]),
-        _bound(mu_a[flat_a], s_a[flat_a], mu_b[flat_b], s_b[flat_b]),
+    if not all_wanted and want.size:  # the wanted rows at the smallest wanted minimum
+        want = want[known.lo_exact[want] & (known.lo_up[want] == known.lo_up[want].min())]
+    d_rows[want] = known.lo_up[want]
+    best_j[want] = known.lo_j[want]
+    if not c.want_max:
+        return d_rows, best_j, low, float("nan")
+    flat_a, flat_b = ~ok_a, ~c.ok
+    bounds = max(
+        _bound(side.mean[ok_a], side.std[ok_a], c.mean[flat_b], c.std[flat_b]),
+        _bound(c.mean[c.ok], c.std[c.ok], side.mean[flat_a], side.std[flat_a]),
+        _bound(side.mean[flat_a], side.std[flat_a], c.mean[flat_b], c.std[flat_b]),
     )
-    sq = scale * scale
-    return d_rows * sq, best_j, d_max * sq
+    return d_rows, best_j, low, max(high, bounds)
+
+
+def _windows(x: np.ndarray, m: int) -> np.ndarray:
+    """Return the m-long subsequences of a 1-D series, a read-only view (sliding_window_view's)."""
+    return as_strided(x, shape=(x.shape[0] - m + 1, m), strides=(x.strides[0],) * 2,
+                      writeable=False)
+
+
+def _moments(x: np.ndarray, m: int, mean=None, std=None):
+    """Means and standard deviations of the m-long subsequences, and a bound on their error."""
+    if mean is None or std is None:
+        sub = sliding_window_view(x, m)
+        mean, std = sub.mean(axis=1), sub.std(axis=1)
+    # numpy's two-pass moments of m values: a relative error of a few m u (generously)
+    err = 1e-12 * (1.0 + float(np.abs(x).max()))
+    return mean, std, err
+
+
+class _Rows:
+    """One dimension of ``w_new`` in a `MotifColumns`' unit: the kernel's rows."""
+
+    def __init__(self, a: np.ndarray, c: MotifColumns, start: int, mean, std) -> None:
+        self.start = int(start)
+        a_unit = (a - c.shift) / c.scale
+        self.sub, self.raw = _windows(a_unit, c.m), _windows(a, c.m)
+        self.sum_sq = _sliding_sum(a_unit * a_unit, c.m)
+        self._a, self._m, self._mean, self._std = a, c.m, mean, std
+        self._moments = None
+        # the band in this pair's indices: lo < j - i < hi
+        shift = self.start - c.start
+        self.band = None if c.band is None else (c.band[0] + shift, c.band[1] + shift)
+
+    def _moments_of(self):
+        if self._moments is None:
+            self._moments = _moments(self._a, self._m, self._mean, self._std)
+        return self._moments
+
+    mean = property(lambda self: self._moments_of()[0])
+    std = property(lambda self: self._moments_of()[1])
+    moment_err = property(lambda self: self._moments_of()[2])
+
+
+class RowTable:
+    """What is known of one window's dimension against the rows of later windows.
+
+    Per stream position of a row's subsequence: ``[lo_low, lo_up]`` holds its smallest distance
+    to the window's allowed subsequences outside the band, ``lo_up`` that of column ``lo_j``
+    (exact when ``lo_exact``); ``[hi_low, hi_up]`` its largest (exact when ``hi_exact``).
+    Windows come in stream order (change points are decided in order): positions before the
+    current window's first are dropped.
+    """
+
+    _FIELDS = (("known", bool), ("lo_low", float), ("lo_up", float), ("lo_j", np.intp),
+               ("lo_exact", bool), ("hi_low", float), ("hi_up", float), ("hi_exact", bool))
+
+    def __init__(self) -> None:
+        self.first = 0
+        for name, dtype in self._FIELDS:
+            setattr(self, name, np.zeros(0, dtype=dtype))
+
+    def rebase(self, first: int, n: int) -> RowTable:
+        """Cover positions ``[first, first + n)``, row i at ``first + i``; return self."""
+        if first == self.first and n == self.known.size:
+            return self
+        lo, hi = max(first, self.first), min(first + n, self.first + self.known.size)
+        for name, dtype in self._FIELDS:
+            new = np.zeros(n, dtype=dtype)
+            if hi > lo:
+                old = getattr(self, name)
+                new[lo - first : hi - first] = old[lo - self.first : hi - self.first]
+            setattr(self, name, new)
+        self.first = first
+        return self
+
+
+class _MotifKernel:
+    """One call of `motif_extrema`: the rows' intervals (in the table) and their resolution."""
+
+    def __init__(self, side: _Rows, c: MotifColumns, known: RowTable) -> None:
+        self.side, self.c, self.known, self.band = side, c, known, side.band
+
+    # -------------------------------------------------------------- bounds on G's rounding
+    def _err_row(self, rows: np.ndarray, u: float) -> np.ndarray:
+        """Bound on ``|G - G_exact|`` of each row over every column (u: the unit roundoff)."""
+        c, sq_a = self.c, self.side.sum_sq[rows]
+        return 1.01 * (c.m + 4) * u * (np.sqrt(sq_a) * c.norm_max + c.half_max) \
+            + 1e-12 * (1.0 + sq_a + 2.0 * c.half_max)
+
+    def _err(self, rows: np.ndarray, j: np.ndarray, u: float) -> np.ndarray:
+        """Bound on ``|G - G_exact|`` of the pairs ``(rows[k], cols[j[k]])``."""
+        c, sq_a = self.c, self.side.sum_sq[rows]
+        return 1.01 * (c.m + 4) * u * (np.sqrt(sq_a) * c.norm[j] + c.half[j]) \
+            + 1e-12 * (1.0 + sq_a + 2.0 * c.half_max)
+
+    def exact(self, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+        """Return the distances of the pairs ``(i[k], j[k])`` on the raw series."""
+        diff = self.side.raw[i] - self.c.raw[j]
+        return np.einsum("ij,ij->i", diff, diff) / self.c.m
+
+    # -------------------------------------------------------------- what is known
+    def smallest(self, rows: np.ndarray) -> tuple[float, int]:
+        """Return the smallest distance of a pair found in `rows`, and its row."""
+        have = rows[self.known.known[rows]]
+        if have.size == 0:
+            return np.inf, -1
+        at = int(np.argmin(self.known.lo_up[have]))
+        return float(self.known.lo_up[have[at]]), int(have[at])
+
+    def settle(self, want: np.ndarray, rows: np.ndarray, all_wanted: bool) -> tuple[float, int]:
+        """Make exact the minima that count; return the smallest distance and its row.
+
+        Those are the wanted rows' (all, or those that can hold the smallest of them) and the
+        known rows' that can hold the smallest distance of all.
+        """
+        k_ = self.known
+        if not all_wanted and want.size:
+            want = want[k_.lo_low[want] <= k_.lo_up[want].min()]
+        low, _ = self.smallest(rows)
+        have = rows[k_.known[rows]]
+        near = have[k_.lo_low[have] <= low] if low > 0.0 else have[:0]  # nothing is below 0
+        todo = np.union1d(want, near)
+        self.resolve_min(todo[~k_.lo_exact[todo]])
+        return self.smallest(rows)
+
+    def settle_largest(self, rows: np.ndarray) -> float:
+        """Resolve the rows that can hold the largest distance; return it."""
+        k_ = self.known
+        high = float(k_.hi_low[rows].max())
+        self.resolve_max(rows[(k_.hi_up[rows] >= high) & ~k_.hi_exact[rows]])
+        return float(k_.hi_up[rows[k_.hi_exact[rows]]].max(initial=high))
+
+    def guess(self, rows: np.ndarray) -> tuple[float, int]:
+        """Return the smallest exact distance of the rows to the columns of the closest means."""
+        c, rows = self.c, rows[::4]  # a quarter of the rows: neighbours have close means
+        pos = np.searchsorted(c.mean_sorted, self.side.mean[rows])
+        i = np.tile(rows, 2)
+        j = c.by_mean[np.clip(np.concatenate([pos - 1, pos]), 0, c.cols.size - 1)]
+        if self.band is not None:
+            lag = j - i
+            keep = (lag <= self.band[0]) | (lag >= self.band[1])
+            i, j = i[keep], j[keep]
+        if i.size == 0:
+            return np.inf, -1
+        d = self.exact(i, j)
+        at = int(np.argmin(d))
+        return float(d[at]), int(i[at])
+
+    def could_hold(self, rows: np.ndarray, low: float) -> np.ndarray:
+        """Return the rows whose means and deviations allow a distance of `low` or less."""
+        if rows.size == 0:
+            return rows
+        c, side = self.c, self.side
+        err = c.moment_err + side.moment_err
+        gap_mu = np.maximum(_gap(side.mean[rows], c.mean_sorted) - err, 0.0)
+        gap_s = np.maximum(_gap(side.std[rows], c.std_sorted) - err, 0.0)
+        return rows[np.maximum(gap_mu, gap_s) ** 2 * (1 - 1e-9) <= low]
+
+    # -------------------------------------------------------------- float32 pass
+    def scan(self, rows: np.ndarray, *, wanted: np.ndarray, all_wanted: bool,
+             low: float) -> None:
+        """Give `rows` their intervals, and exact minima to those that count now.
+
+        Those are the `wanted` ones (a mask over `rows`; all, or those that can hold the
+        smallest minimum among them) and those that can come below `low` (or the smallest
+        distance found meanwhile). Their exact minima come from the pairs within the rounding
+        bound of their best, re-scored (a few per row, `_NEAR_PAIRS` at most: past that the row
+        is left to `resolve_min`).
+        """
+        if rows.size == 0:
+            return
+        side, c, k_, m, cols = self.side, self.c, self.known, self.c.m, self.c.cols
+        left = _augmented(side.sub[rows], None, right=False)
+        right = c.right(np.float32)
+        block = np.empty((min(_BLOCK_ROWS, rows.size), cols.size), dtype=np.float32)
+        low_want = np.inf
+        with one_blas_thread():
+            for r0 in range(0, rows.size, _BLOCK_ROWS):
+                span = slice(r0, min(r0 + _BLOCK_ROWS, rows.size))
+                r = rows[span]
+                g = block[: r.size]
+                np.matmul(left[span], right, out=g)
+                at = np.arange(r.size)
+                e_row = self._err_row(r, _U32)
+                sq_a = side.sum_sq[r]
+                if c.want_max:  # the largest distance, around the smallest G
+                    low_j = g.argmin(axis=1)
+                    k_.hi_low[r] = self.exact(r, cols[low_j])
+                    g_min = g[at, low_j].astype(np.float64)
+                    k_.hi_up[r] = (sq_a - 2.0 * (g_min - e_row)) / m * c.sq * (1 + 1e-12)
+                    k_.hi_exact[r] = False
+                if self.band is not None:
+                    _fill_band_at(g, r, cols, self.band, -np.inf)
+                top = g.argmax(axis=1)
+                g_max = g[at, top].astype(np.float64)
+                banned = np.isinf(g_max)
+                lo_up = np.where(banned, np.inf, self.exact(r, cols[top]))
+                lo_low = np.where(banned, np.inf, (sq_a - 2.0 * (g_max + e_row)) / m * c.sq
+                                  * (1 - 1e-12))
+                k_.lo_up[r], k_.lo_low[r], k_.lo_j[r] = lo_up, lo_low, cols[top]
+                k_.lo_exact[r], k_.known[r] = banned, True
+                w = wanted[span]
+                if w.any():
+                    low_want = min(low_want, float(lo_up[w].min()))
+                low = min(low, float(lo_up.min()))
+                wanted_now = w if all_wanted else w & (lo_low <= low_want)
+                need = ~banned & (wanted_now | (lo_low <= low))
+                if need.any():
+                    self._near(g, r, top, g_max, e_row, np.flatnonzero(need))
+
+    def _near(self, g, r, top, g_max, e_row, need) -> None:
+        """Exact minima of rows `need` of a float32 block from their pairs near the best."""
+        k_, cols = self.known, self.c.cols
+        floor = _f32_down(g_max[need] - self._err(r[need], top[need], _U32) - e_row[need])
+        k, j = np.nonzero(g[need] >= floor[:, None])
+        k = need[k]
+        # the pair bound, tighter than the row's: drop the pairs it rules out
+        keep = g[k, j] + self._err(r[k], j, _U32) >= g_max[k] - self._err(r[k], top[k], _U32)
+        k, j = k[keep], j[keep]
+        count = np.bincount(k, minlength=r.size)
+        few = count[k] <= _NEAR_PAIRS
+        k, j = k[few], j[few]
+        vals = self.exact(r[k], cols[j])
+        order = np.lexsort((j, vals, k))  # per row: the smallest distance, then column
+        first = order[np.flatnonzero(np.diff(k[order], prepend=-1))]
+        rows = r[k[first]]
+        k_.lo_low[rows] = k_.lo_up[rows] = vals[first]
+        k_.lo_j[rows] = cols[j[first]]
+        k_.lo_exact[rows] = True
+
+    # -------------------------------------------------------------- float64 resolution
+    def _products64(self, rows: np.ndarray) -> np.ndarray:
+        with one_blas_thread():
+            return _augmented(self.side.sub[rows], None, right=False, dtype=np.float64) \
+                @ self.c.right(np.float64)
+
+    def resolve_min(self, rows: np.ndarray) -> None:
+        """Make the minima of `rows` (known, not all banned) exact."""
+        k_, cols = self.known, self.c.cols
+        for r0 in range(0, rows.size, _BLOCK_ROWS):
+            r = rows[r0 : r0 + _BLOCK_ROWS]
+            g = self._products64(r)
+            if self.band is not None:
+                _fill_band_at(g, r, cols, self.band, -np.inf)
+            at = np.arange(r.size)
+            top = g.argmax(axis=1)
+            floor = g[at, top] - self._err(r, top, _U64) - self._err_row(r, _U64)
+            k, j = np.nonzero(g >= floor[:, None])
+            vals = self.exact(r[k], cols[j])
+            order = np.lexsort((j, vals, k))  # per row: the smallest distance, then column
+            first = order[np.flatnonzero(np.diff(k[order], prepend=-1))]
+            k_.lo_low[r[k[first]]] = k_.lo_up[r[k[first]]] = vals[first]
+            k_.lo_j[r[k[first]]] = cols[j[first]]
+            k_.lo_exact[r] = True
+
+    def resolve_max(self, rows: np.ndarray) -> None:
+        """Make the maxima of `rows` (known) exact."""
+        k_, cols = self.known, self.c.cols
+        for r0 in range(0, rows.size, _BLOCK_ROWS):
+            r = rows[r0 : r0 + _BLOCK_ROWS]
+            g = self._products64(r)
+            at = np.arange(r.size)
+            low = g.argmin(axis=1)
+            ceil = g[at, low] + self._err(r, low, _U64) + self._err_row(r, _U64)
+            k, j = np.nonzero(g <= ceil[:, None])
+            high = np.full(r.size, -np.inf)
+            np.maximum.at(high, k, self.exact(r[k], cols[j]))
+            k_.hi_low[r] = k_.hi_up[r] = high
+            k_.hi_exact[r] = True
+
+
+def _gap(x: np.ndarray, ys: np.ndarray) -> np.ndarray:
+    """Distance from each x to the nearest of `ys` (sorted, not empty)."""
+    k = np.searchsorted(ys, x)
+    below = ys[np.maximum(k - 1, 0)]
+    above = ys[np.minimum(k, ys.size - 1)]
+    return np.minimum(np.abs(x - below), np.abs(x - above))
+
+
+def _f32_down(x: np.ndarray) -> np.ndarray:
+    """`x` rounded down to float32 (a threshold that keeps every candidate)."""
+    y = x.astype(np.float32)
+    return np.where(y > x, np.nextafter(y, np.float32(-np.inf)), y)
 
 
 def _sliding_moments(x: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
@@ -445,9 +856,10 @@ def _bound(mu_x, s_x, mu_y, s_y) -> float:
     return float(np.max(spread**2 + (s_x + s_y.max()) ** 2))
 
 
-def _augmented(sub: np.ndarray, sq: np.ndarray | None, *, right: bool) -> np.ndarray:
+def _augmented(sub: np.ndarray, sq: np.ndarray | None, *, right: bool,
+               dtype=np.float32) -> np.ndarray:
     """``[sub, 1]`` (left) or ``[sub, -sq / 2]`` (right), in float32 (see `_row_minima`)."""
-    out = np.empty((sub.shape[0], sub.shape[1] + 1), dtype=np.float32)
+    out = np.empty((sub.shape[0], sub.shape[1] + 1), dtype=dtype)
     out[:, :-1] = sub
     out[:, -1] = -0.5 * sq if right else 1.0
     return out

@@ -11,7 +11,7 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
@@ -42,6 +42,12 @@ class Window:
         ``flat[k, i]``: the ``w_hat``-long subsequence of dimension k starting at i is flat (its
         standard deviation is at most ``flat_tol`` times the dimension's over the window). A flat
         subsequence cannot seed a motif, and flat stretches at a motif's ends are trimmed.
+    sub_mean, sub_std : numpy.ndarray, shape (D, 2 l_max - w_hat + 1)
+        Mean and standard deviation of every ``w_hat``-long subsequence.
+    tables : dict
+        What motif discovery made of this window while it sits in W (per dimension, a
+        ``smcl.distance.MotifColumns``: the kernel's columns and what it learned of them
+        against later windows, which overlap this one in the stream).
     """
 
     data: np.ndarray
@@ -49,6 +55,9 @@ class Window:
     t: int
     constant: np.ndarray
     flat: np.ndarray
+    sub_mean: np.ndarray | None = None
+    sub_std: np.ndarray | None = None
+    tables: dict = field(default_factory=dict, repr=False)
 
     @property
     def stop(self) -> int:
@@ -76,17 +85,18 @@ class Window:
         constant = np.ptp(data, axis=0) <= 1e-12 * (1.0 + scale)
         subs = sliding_window_view(data, w_hat, axis=0)  # (n_sub, D, w_hat)
         sub_std = subs.std(axis=2).T  # (D, n_sub)
+        sub_mean = subs.mean(axis=2).T
         flat = sub_std <= flat_tol * spread[:, None]
         if trivial == "rest":
-            flat &= _at_rest(data, subs, w_hat, flat_tol * spread)
+            flat &= _at_rest(data, sub_mean, w_hat, flat_tol * spread)
         flat[constant] = True
-        return cls(data=data, start=int(start), t=int(t), constant=constant, flat=flat)
+        return cls(data=data, start=int(start), t=int(t), constant=constant, flat=flat,
+                   sub_mean=sub_mean, sub_std=sub_std)
 
 
-def _at_rest(data: np.ndarray, subs: np.ndarray, w_hat: int, tol: np.ndarray) -> np.ndarray:
+def _at_rest(data: np.ndarray, means: np.ndarray, w_hat: int, tol: np.ndarray) -> np.ndarray:
     """(D, n_sub): whether each ŵ-long subsequence's mean lies within `tol` of its rest level."""
-    at_rest = np.zeros((data.shape[1], subs.shape[0]), dtype=bool)
-    means = subs.mean(axis=2).T
+    at_rest = np.zeros(means.shape, dtype=bool)
     for k in range(data.shape[1]):
         values, counts = np.unique(data[:, k], return_counts=True)
         best = int(np.argmax(counts))

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from smcl.concept import Concept
-from smcl.distance import _sparse_row_minima
+from smcl.distance import MotifColumns, motif_extrema
 from smcl.memory import Window
 
 __all__ = [
@@ -268,22 +268,30 @@ def _pair_motifs(new, w, n_sensors, l_min, l_max, w_hat, zeta, extension, combin
                  scale_quantile=1.0) -> list[Motif]:
     dims = np.flatnonzero(~new.constant & ~w.constant)
     shift = new.start - w.start  # stream(w_new[i]) - stream(w[j]) = shift + i - j
-    exclude = (shift - l_min, shift + l_min)
+    wanted = None  # the rows whose minima seed (the others only give d_n)
+    if seed_span is not None:
+        wanted = np.zeros(new.flat.shape[1], dtype=bool)
+        wanted[max(0, seed_span[0]) : max(0, seed_span[1])] = True
     dim_motifs = []
     thresholds = {}
+    if scale_quantile < 1.0:  # d_x of the dimensions that can hold a pair
+        pairs = dims[(~new.flat[dims]).any(axis=1) & (~w.flat[dims]).any(axis=1)]
+        scales = {} if pairs.size == 0 else dict(zip(
+            pairs.tolist(), pair_quantiles(new.data, w.data, pairs, w_hat, scale_quantile),
+            strict=True))
     for k in dims:
         a = new.data[:, k]
         b = w.data[:, k]
         ok_a, ok_b = ~new.flat[k], ~w.flat[k]
         if not ok_a.any() or not ok_b.any():
             continue  # nothing may seed here, and the AND needs both sides to move
-        d_rows, best_j, d_max = _sparse_row_minima(a, b, w_hat, exclude, ok_a, ok_b)
-        finite = np.isfinite(d_rows)
-        if not finite.any():
+        d_rows, best_j, d_min, d_max = motif_extrema(
+            a, ok_a, _columns(w, int(k), w_hat, l_min, scale_quantile >= 1.0), start=new.start,
+            wanted=wanted, all_wanted=max_seeds > 1, mean=new.sub_mean[k], std=new.sub_std[k])
+        if not np.isfinite(d_min):
             continue
-        d_min = float(d_rows[finite].min())
         if scale_quantile < 1.0:
-            d_max = max(pair_quantile(a, b, w_hat, scale_quantile), d_min)
+            d_max = max(scales[int(k)], d_min)
         threshold = _threshold(d_min, d_max, zeta, metric)  # line 12
         thresholds[int(k)] = threshold
         if seed_span is not None:
@@ -320,6 +328,32 @@ def pair_quantile(a: np.ndarray, b: np.ndarray, m: int, q: float) -> float:
     sb = b[ib[:, None] + steps]
     d = ((sa[:, None, :] - sb[None, :, :]) ** 2).mean(axis=2)
     return float(np.quantile(d, q))
+
+
+def _columns(w: Window, k: int, m: int, l_min: int, want_max: bool) -> MotifColumns:
+    """Dimension k of a window of W as the kernel's columns, made once and kept with `w`."""
+    key = ("columns", k, m, l_min, want_max)
+    if key not in w.tables:
+        w.tables[key] = MotifColumns(w.data[:, k], ~w.flat[k], m, (-l_min, l_min),
+                                     want_max=want_max, mean=w.sub_mean[k], std=w.sub_std[k],
+                                     start=w.start)
+    return w.tables[key]
+
+
+def pair_quantiles(a: np.ndarray, b: np.ndarray, dims: np.ndarray, m: int,
+                   q: float) -> np.ndarray:
+    """Return `pair_quantile` of the columns `dims` of the windows `a` and `b`, all at once.
+
+    The same numbers (the same lattice, the same sums in the same order), with one pass of numpy
+    over the dimensions instead of one per dimension.
+    """
+    ia = np.unique(np.linspace(0, a.shape[0] - m, QUANTILE_LATTICE).round().astype(np.intp))
+    ib = np.unique(np.linspace(0, b.shape[0] - m, QUANTILE_LATTICE).round().astype(np.intp))
+    steps = np.arange(m)
+    sa = np.ascontiguousarray(a[ia[:, None] + steps][:, :, dims].transpose(0, 2, 1))
+    sb = np.ascontiguousarray(b[ib[:, None] + steps][:, :, dims].transpose(0, 2, 1))
+    d = ((sa[:, None, :, :] - sb[None, :, :, :]) ** 2).mean(axis=3)  # (na, nb, len(dims))
+    return np.quantile(d.reshape(-1, len(dims)), q, axis=0)
 
 
 def same_instance(a: tuple[int, int], b: tuple[int, int]) -> bool:

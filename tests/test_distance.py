@@ -167,7 +167,7 @@ def test_sparse_kernel_of_motif_discovery_agrees_with_naive(seed):
         assert np.isinf(d_rows[k])
     else:
         assert d_rows[k] == pytest.approx(full[k, best_j[k]], rel=1e-9, abs=1e-12)
-        assert d_rows[k] <= d_min + 1e-5 * max(1.0, exact_max)
+        assert d_rows[k] == pytest.approx(d_min, rel=1e-9, abs=1e-15)  # exact, not float32's
         assert ok_a[k] and ok_b[best_j[k]]
     assert exact_max - 1e-9 <= d_max <= 1.1 * exact_max + 1e-9
 
@@ -203,3 +203,128 @@ def test_the_kernel_runs_blas_on_one_thread_and_restores_it():
             assert get() == 1
         assert get() == 1
     assert get() == before
+
+
+def _stream_with_near_ties(rng, n):
+    """A sensor-like series: levels held with tiny noise and a repeated bump (near-equal pairs)."""
+    x = np.repeat(rng.choice([0.0, 0.3, 0.31, 1.0], size=n // 40 + 1), 40)[:n]
+    bump = np.hanning(30) * 0.8
+    for s in rng.choice(n - 30, size=4, replace=False):
+        x[s : s + 30] += bump
+    return x + 1e-7 * rng.standard_normal(n)
+
+
+def _naive_row_minima(a, b, m, band, ok_a, ok_b):
+    full = naive_subsequence_distances(a, b, m)
+    lag = np.arange(full.shape[1])[None, :] - np.arange(full.shape[0])[:, None]
+    allowed = ok_a[:, None] & ok_b[None, :]
+    if band is not None:
+        allowed &= ~((band[0] < lag) & (lag < band[1]))
+    return np.where(allowed, full, np.inf).min(axis=1), full
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_motif_kernel_row_minima_are_exact_despite_near_ties(seed):
+    """Every allowed row's minimum is the exact one, its column a pair at that distance."""
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    from smcl.distance import _sparse_row_minima
+
+    rng = np.random.default_rng(seed)
+    n, m = int(rng.integers(150, 400)), int(rng.integers(4, 12))
+    a, b = _stream_with_near_ties(rng, n), _stream_with_near_ties(rng, n)
+    ok_a = sliding_window_view(a, m).std(axis=1) > 1e-6
+    ok_b = sliding_window_view(b, m).std(axis=1) > 1e-6
+    ok_a |= rng.random(ok_a.size) < 0.3  # some steady levels take part too
+    ok_b |= rng.random(ok_b.size) < 0.3
+    band = (int(rng.integers(-40, 0)), int(rng.integers(1, 40))) if seed % 2 else None
+    d_rows, best_j, _ = _sparse_row_minima(a, b, m, band, ok_a, ok_b)
+    expected, full = _naive_row_minima(a, b, m, band, ok_a, ok_b)
+    rows = np.flatnonzero(ok_a)
+    np.testing.assert_allclose(d_rows[rows], expected[rows], rtol=1e-9, atol=1e-15)
+    finite = rows[np.isfinite(expected[rows])]
+    np.testing.assert_allclose(full[finite, best_j[finite]], expected[finite], rtol=1e-9,
+                               atol=1e-15)
+    assert ok_b[best_j[finite]].all()
+
+
+def test_motif_kernel_exact_ties_go_to_the_smallest_column():
+    """Integer data: distances are exact in any order of summation, so ties are real."""
+    from smcl.distance import _sparse_row_minima
+
+    a = np.array([0, 1, 0, 1, 0, 1, 0, 1, 5, 5], dtype=float)
+    b = np.array([7, 0, 1, 0, 1, 0, 1, 9, 0, 1], dtype=float)
+    m = 2
+    ok_a, ok_b = np.ones(a.size - m + 1, bool), np.ones(b.size - m + 1, bool)
+    d_rows, best_j, _ = _sparse_row_minima(a, b, m, None, ok_a, ok_b)
+    expected, full = _naive_row_minima(a, b, m, None, ok_a, ok_b)
+    np.testing.assert_array_equal(d_rows, expected)
+    first = np.array([int(np.flatnonzero(full[i] == expected[i])[0]) for i in range(full.shape[0])])
+    np.testing.assert_array_equal(best_j, first)
+
+
+def test_motif_kernel_results_do_not_depend_on_how_the_products_are_cut(monkeypatch):
+    """Float32 rounding changes with the product's shape; the exact results may not."""
+    import smcl.distance as distance
+
+    rng = np.random.default_rng(11)
+    a, b = _stream_with_near_ties(rng, 700), _stream_with_near_ties(rng, 700)
+    ok_a = rng.random(700 - 16 + 1) < 0.7
+    ok_b = rng.random(700 - 16 + 1) < 0.7
+    ref = distance._sparse_row_minima(a, b, 16, (-30, 30), ok_a, ok_b)
+    for rows in (1, 7, 64):
+        monkeypatch.setattr(distance, "_BLOCK_ROWS", rows)
+        out = distance._sparse_row_minima(a, b, 16, (-30, 30), ok_a, ok_b)
+        np.testing.assert_array_equal(out[0], ref[0])
+        np.testing.assert_array_equal(out[1][np.isfinite(ref[0])], ref[1][np.isfinite(ref[0])])
+        assert out[2] == ref[2]
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_motif_kernel_wanted_rows_and_d_n_as_from_every_row(seed):
+    """Without d_max and with only a span of rows wanted: the same d_n, the same seed."""
+    from smcl.distance import MotifColumns, motif_extrema
+
+    rng = np.random.default_rng(seed)
+    n, m = 600, 12
+    a, b = _stream_with_near_ties(rng, n), _stream_with_near_ties(rng, n)
+    ok_a, ok_b = rng.random(n - m + 1) < 0.6, rng.random(n - m + 1) < 0.6
+    band = (-40, 40)
+    full, full_j, d_n, _ = motif_extrema(a, ok_a, MotifColumns(b, ok_b, m, band, want_max=True))
+    wanted = np.zeros(n - m + 1, bool)
+    wanted[250:330] = True
+    for all_wanted in (True, False):
+        d_rows, best_j, d_min, d_max = motif_extrema(a, ok_a, MotifColumns(b, ok_b, m, band),
+                                                     wanted=wanted, all_wanted=all_wanted)
+        assert np.isnan(d_max)
+        assert d_min == d_n == full[np.isfinite(full)].min()
+        span = np.where(wanted, d_rows, np.inf)
+        seed_row = int(np.argmin(span))
+        assert seed_row == int(np.argmin(np.where(wanted, full, np.inf)))
+        assert span[seed_row] == full[seed_row] and best_j[seed_row] == full_j[seed_row]
+        if all_wanted:
+            np.testing.assert_array_equal(d_rows[wanted & ok_a], full[wanted & ok_a])
+
+
+def test_a_window_of_w_remembers_rows_across_later_windows():
+    """Kept `MotifColumns` (as W keeps them): the same answers as computing afresh each time."""
+    from smcl.distance import MotifColumns, motif_extrema
+
+    rng = np.random.default_rng(4)
+    stream = _stream_with_near_ties(rng, 3000)
+    m, length, band = 12, 600, (-50, 50)
+    b = stream[:length]
+    ok = rng.random(stream.size) < 0.7  # by stream position
+    kept = MotifColumns(b, ok[: length - m + 1], m, band, start=0)
+    wanted = np.zeros(length - m + 1, bool)
+    wanted[260:340] = True
+    for start in (100, 180, 260, 420, 430, 900, 1500):
+        a = stream[start : start + length]
+        ok_a = ok[start : start + length - m + 1]
+        fresh = MotifColumns(b, ok[: length - m + 1], m, band, start=0)
+        got = motif_extrema(a, ok_a, kept, start=start, wanted=wanted, all_wanted=False)
+        expected = motif_extrema(a, ok_a, fresh, start=start, wanted=wanted, all_wanted=False)
+        np.testing.assert_array_equal(got[0], expected[0])
+        finite = np.isfinite(expected[0])
+        np.testing.assert_array_equal(got[1][finite], expected[1][finite])
+        assert got[2] == expected[2]

@@ -193,3 +193,18 @@ def test_frontier_gap_passes_short_disagreements_only(burst, crosses):
     assert plain[1] <= 300 + W_HAT  # the plain frontier stops at the disagreement
     assert (gap[1] > 300 + burst + W_HAT) is crosses
     assert gap[0] <= plain[0] and gap[1] >= plain[1]
+
+
+def test_pair_quantiles_of_all_dimensions_are_pair_quantile_of_each():
+    """The batched d_x (one numpy pass over the dimensions) is the per-dimension one, to the bit."""
+    from smcl.motif import pair_quantile, pair_quantiles
+
+    rng = np.random.default_rng(2)
+    a = np.cumsum(rng.standard_normal((700, 6)), axis=0)
+    b = np.cumsum(rng.standard_normal((650, 6)), axis=0)
+    a[:, 2] = 0.0
+    b[100:300, 2] = 1.0
+    dims = np.array([0, 2, 3, 5])
+    for q in (0.5, 0.97, 1.0):
+        got = pair_quantiles(a, b, dims, 12, q)
+        assert [float(x) for x in got] == [pair_quantile(a[:, k], b[:, k], 12, q) for k in dims]
