@@ -47,7 +47,7 @@ _FLOOR_SHARE = 0.1
 #: ``"smcl"``: a window whose lag-1 autocorrelation is below this is decomposed in two steps,
 #: eigenvalues first (half the cost of `eigh`) and eigenvectors only once a score needs them.
 #: Measured on planted changes of every kind: all the windows whose vectors no score needed
-#: were below 0.5, and 1-3 % of those whose vectors were needed. It steers the time only.
+#: were below 0.5, and 0.7-4.4 % of those whose vectors were needed. It steers the time only.
 _EAGER_RHO = 0.5
 #: what `_stats` returns, and the part of it that `_shape` reads
 _STAT_KEYS = ("mean", "std", "slope", "spread", "silent", "flat")
