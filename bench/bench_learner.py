@@ -11,11 +11,13 @@ Prints, in one run:
    Avoid + Wander, as ``app.experiment._learn`` runs it, recorded without a learner): CPU and
    wall seconds, the real-time factor at 20 Hz against the 100x target, change points and CMD
    calls, the time split (detector / matching / CMD / rest), and, in the same run, the learner's
-   old hot paths (`_OldPaths`: the CMD kernel's lag mask, the scipy t-test wrapper, one FFT pair
-   per stretch) as the baseline, with OpenBLAS's default threads (as it ran) and on one thread
-   (where its results must be ours bit for bit; checked).
+   old hot paths (`_old_paths`: the float32 CMD kernel of every row against every column, its
+   band a lag mask, ``d_x`` one dimension at a time, the scipy t-test wrapper, one FFT pair per
+   stretch) as the baseline, with OpenBLAS's default threads (as it ran) and on one thread, and
+   how the results differ.
 
 Environment: ``BENCH_LEARNER_SAMPLES`` shortens the stream of part 3 (default 100000);
+``BENCH_LEARNER_STREAM=FILE.npz`` runs part 4 on a recorded stream (key ``X``) instead;
 ``BENCH_LEARNER_ABLATION=1`` adds 5., every reading switch of ``LearnerConfig`` flipped (one at
 a time; the paper's reading where the default is ours) on planted streams (l_min = 40, 10
 occurrences per type, seeds 0-5): how many streams end with exactly one long-term concept per
@@ -312,24 +314,41 @@ def _old_sliding_many(spectrum, dims, centers):
 
 @contextmanager
 def _old_paths(*, one_thread: bool):
-    """The learner with its hot paths as they were; `one_thread` runs the kernel on one thread."""
+    """The learner with its hot paths as they were (5a70b69); `one_thread`: the kernel on one.
+
+    The CMD kernel of every row against every column in float32 (the band masked by comparing
+    every lag of a block), ``d_x`` one dimension at a time, the t-test through
+    ``scipy.stats.ttest_1samp``, one FFT pair per stretch.
+    """
     import smcl.distance as distance
     import smcl.matching as matching
     import smcl.motif as motif
 
-    def kernel(*args):
-        if not one_thread:
-            return _old_sparse_row_minima(*args)
-        with distance.one_blas_thread():
-            return _old_sparse_row_minima(*args)
+    def kernel(a, ok_a, columns, *, start=0, **_):
+        shift = start - columns.start
+        exclude = (columns.band[0] + shift, columns.band[1] + shift)
+        args = (np.ascontiguousarray(a), np.ascontiguousarray(columns.series), columns.m,
+                exclude, ok_a, columns.ok)
+        if one_thread:
+            with distance.one_blas_thread():
+                d_rows, best_j, d_max = _old_sparse_row_minima(*args)
+        else:
+            d_rows, best_j, d_max = _old_sparse_row_minima(*args)
+        finite = np.isfinite(d_rows)
+        return d_rows, best_j, float(d_rows[finite].min()) if finite.any() else np.inf, d_max
 
-    saved = (motif._sparse_row_minima, matching._p_greater, distance._WindowSpectrum.sliding_many)
-    motif._sparse_row_minima, matching._p_greater = kernel, _old_p_greater
+    def quantiles(a, b, dims, m, q):
+        return np.array([motif.pair_quantile(a[:, k], b[:, k], m, q) for k in dims])
+
+    saved = (motif.motif_extrema, motif.pair_quantiles, matching._p_greater,
+             distance._WindowSpectrum.sliding_many)
+    motif.motif_extrema, motif.pair_quantiles = kernel, quantiles
+    matching._p_greater = _old_p_greater
     distance._WindowSpectrum.sliding_many = _old_sliding_many
     try:
         yield
     finally:
-        (motif._sparse_row_minima, matching._p_greater,
+        (motif.motif_extrema, motif.pair_quantiles, matching._p_greater,
          distance._WindowSpectrum.sliding_many) = saved
 
 
@@ -338,7 +357,7 @@ def _timed_run(X: np.ndarray) -> dict:
     import smcl.learner as learner_module
     import smcl.motif as motif
 
-    clock = dict.fromkeys(("detect", "match", "cmd", "kernel"), 0.0)
+    clock = dict.fromkeys(("detect", "match", "cmd", "kernel", "quantile"), 0.0)
     calls = {"kernel": 0}
 
     def timed(name, fn):
@@ -352,10 +371,11 @@ def _timed_run(X: np.ndarray) -> dict:
         return run
 
     real = (learner_module.match_pattern, learner_module.constrained_motif_discovery,
-            motif._sparse_row_minima)
+            motif.motif_extrema, motif.pair_quantiles)
     learner_module.match_pattern = timed("match", real[0])
     learner_module.constrained_motif_discovery = timed("cmd", real[1])
-    motif._sparse_row_minima = timed("kernel", real[2])
+    motif.motif_extrema = timed("kernel", real[2])
+    motif.pair_quantiles = timed("quantile", real[3])
     try:
         lrn = learner_module.ConceptLearner(LearnerConfig())
         lrn.detector.update = timed("detect", lrn.detector.update)
@@ -364,27 +384,37 @@ def _timed_run(X: np.ndarray) -> dict:
         cpu, wall = time.process_time() - c0, time.perf_counter() - t0
     finally:
         (learner_module.match_pattern, learner_module.constrained_motif_discovery,
-         motif._sparse_row_minima) = real
+         motif.motif_extrema, motif.pair_quantiles) = real
     return {"cpu": cpu, "wall": wall, **clock, "kernel_calls": calls["kernel"],
             "learner": lrn, "events": events}
 
 
-def _same_results(x: dict, y: dict) -> bool:
-    """The same events and memories, bit for bit (every float equal)."""
+def _compare(x: dict, y: dict) -> str:
+    """How the results of two runs differ: the long-term memory, then the events."""
     def concepts(lrn):
-        return [(c.id, c.dims, c.n, c.kind, c.occurrences, c.mu, c.sigma, c.center.tobytes())
-                for c in (*lrn.long_term, *lrn.short_term)]
+        return [(c.id, c.dims, c.n, c.kind, c.occurrences) for c in lrn.long_term]
 
     a, b = x["learner"], y["learner"]
-    return (x["events"] == y["events"] and concepts(a) == concepts(b)
-            and [(w.start, w.t) for w in a.working_memory]
-            == [(w.start, w.t) for w in b.working_memory] and a.stats == b.stats)
+    same_lm = concepts(a) == concepts(b) and all(
+        np.allclose(c.center, d.center, rtol=1e-9, atol=1e-9)
+        for c, d in zip(a.long_term, b.long_term, strict=True))
+    lm = (f"same long-term memory ({len(a.long_term)} concepts: ids, occurrences, centers "
+          f"within 1e-9)" if same_lm else "a different long-term memory")
+    ex, ey = x["events"], y["events"]
+    differ = [(e, f) for e, f in zip(ex, ey, strict=False) if e != f]
+    if len(ex) == len(ey) and not differ:
+        return f"{lm}; all {len(ex)} events the same, bit for bit"
+    first = differ[0] if differ else (None, None)
+    what = (f"first: {type(first[0]).__name__} at t = {first[0].t}" if differ
+            else "one run has more events")
+    return f"{lm}; {len(differ)} of {len(ex)} events differ ({what})"
 
 
 def session(seed: int = 0) -> dict:
     """Part 4: the learner on a 10-minute learning session's stream, against its old paths."""
+    path = os.environ.get("BENCH_LEARNER_STREAM")
     t0 = time.perf_counter()
-    X = session_stream(seed)
+    X = np.load(path)["X"] if path else session_stream(seed)
     world_s = time.perf_counter() - t0
     ours = _timed_run(X)
     with _old_paths(one_thread=True):
@@ -393,9 +423,10 @@ def session(seed: int = 0) -> dict:
         old = _timed_run(X)
     stream_s = X.shape[0] / RATE_HZ
     lrn = ours["learner"]
-    print(f"learner on a learning session's stream: experiment seed {seed}, session 1 "
-          f"(Avoid + Wander), {X.shape[0]} samples x {X.shape[1]} dims = {stream_s:.0f} s at "
-          f"{RATE_HZ:.0f} Hz (world {world_s:.1f} s)")
+    source = (f"recorded stream {path}" if path else
+              f"experiment seed {seed}, session 1 (Avoid + Wander; world {world_s:.1f} s)")
+    print(f"learner on a learning session's stream: {source}, {X.shape[0]} samples x "
+          f"{X.shape[1]} dims = {stream_s:.0f} s at {RATE_HZ:.0f} Hz")
     print(f"  {'':38s} {'CPU s':>6s} {'wall s':>7s} {'x real time (CPU, wall)':>24s}")
     for name, run in (("ours", ours), ("old paths, OpenBLAS default threads", old),
                       ("old paths, one BLAS thread", old_one)):
@@ -412,15 +443,14 @@ def session(seed: int = 0) -> dict:
     for name, run in (("ours", ours), ("old, default threads", old)):
         rest = run["cpu"] - run["detect"] - run["match"] - run["cmd"]
         print(f"  CPU split, {name:20s}: detector {run['detect']:.2f} s, matching "
-              f"{run['match']:.2f} s, CMD {run['cmd']:.2f} s (kernel {run['kernel']:.2f} s), "
-              f"rest {rest:.2f} s")
-    same = _same_results(ours, old_one)
-    print(f"  same events, memories and counters as the old paths on one thread, bit for bit: "
-          f"{same}; as with default threads: {_same_results(ours, old)}")
-    return {"samples": int(X.shape[0]), "world_s": world_s, "same": same,
+              f"{run['match']:.2f} s, CMD {run['cmd']:.2f} s (kernel {run['kernel']:.2f} s, "
+              f"d_x quantiles {run['quantile']:.2f} s), rest {rest:.2f} s")
+    print(f"  against the old paths on one thread: {_compare(ours, old_one)}")
+    print(f"  old paths, default threads against one: {_compare(old, old_one)}")
+    return {"samples": int(X.shape[0]), "world_s": world_s,
             **{f"{k}_{name}": run[k] for name, run in (("ours", ours), ("old", old),
                                                        ("old_one", old_one))
-               for k in ("cpu", "wall", "detect", "match", "cmd", "kernel")}}
+               for k in ("cpu", "wall", "detect", "match", "cmd", "kernel", "quantile")}}
 
 
 PAPER_READINGS = (

@@ -417,6 +417,7 @@ class MotifColumns:
                  mean: np.ndarray | None = None, std: np.ndarray | None = None,
                  start: int = 0) -> None:
         self.m, self.band, self.want_max, self.start = m, band, want_max, int(start)
+        self.series = b
         self.ok = np.asarray(ok_b, dtype=bool)
         self.cols = np.flatnonzero(self.ok)
         # products run on b shifted by its mean and scaled to at most 1 (their sums cancel less)
