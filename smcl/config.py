@@ -41,7 +41,10 @@ class LearnerConfig:
         (Algorithm 1, line 10). Not given by the paper.
     match_level : float
         Significance level of the one-sided t-test of pattern matching: a concept matches when
-        H0 "mean distance <= stored mu" is *not* rejected at this level.
+        H0 "mean distance <= stored mu" is *not* rejected at this level. The paper gives no
+        level; 0.2 (default) rather than the customary 0.05 makes a match need stronger
+        evidence, so fewer instances of another type are taken into a concept: in the full
+        protocol (seed 0) 67.2 % recognition against 64.1 % at 0.05 (docs/experiment.md).
     match_stretches : tuple of float
         Pattern matching also tries each concept's center resampled by these relative time
         stretches and tests the best: ``(-0.1, -0.05, 0.0, 0.05, 0.1)`` (default) tolerates the
@@ -174,7 +177,7 @@ class LearnerConfig:
     short_term_size: int = 20
     long_term_size: int | None = None
     n_min: int = 3
-    match_level: float = 0.05
+    match_level: float = 0.2
     match_stretches: tuple[float, ...] = (-0.1, -0.05, 0.0, 0.05, 0.1)
     match_ties: str = "best"
     count_repeats: bool = False
