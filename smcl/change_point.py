@@ -138,7 +138,7 @@ def _shape(win: np.ndarray, stats: dict, config: LearnerConfig) -> dict[str, np.
     rank = np.zeros(m, dtype=np.intp)
     struct = np.zeros(m)
     todo = np.zeros(m, dtype=bool)
-    cov = np.empty((m, w, w))  # read only where todo: the other rows are never touched
+    cov = np.zeros((m, w, w))  # read only where todo; zeros elsewhere keep the state reproducible
     if paper:
         lone = flat & ~silent
         vec[lone, :, 0] = 1.0 / np.sqrt(w)
