@@ -28,6 +28,7 @@ from app.behaviors import Avoid, Wander
 from app.experiment import ExperimentConfig, _learn
 from app.scoring import Recognition
 from app.session import Session
+from bench.bench_recognition import _Stream
 from smcl.concept_behavior import ConceptBehavior, ConceptBehaviorConfig
 from smcl.config import LearnerConfig
 
@@ -42,23 +43,6 @@ BEHAVIORS = {
     "track 40": ConceptBehaviorConfig(track_length=40),
     "track 20, horizon=20": ConceptBehaviorConfig(horizon=20),
 }
-
-
-class _Stream:
-    """Observer keeping a session's sensorimotor stream and the nearest thing's type."""
-
-    def __init__(self):
-        self.sm, self.kinds = [], []
-
-    def on_reset(self, s):  # noqa: D102
-        pass
-
-    def on_close(self, s):  # noqa: D102
-        pass
-
-    def on_step(self, s, record, events):  # noqa: D102
-        self.sm.append(record.sm)
-        self.kinds.append(record.info["nearest_type"])
 
 
 def evaluation_stream(seed: int, minutes: float = 10) -> tuple[np.ndarray, np.ndarray]:
