@@ -187,12 +187,7 @@ def learner(n_samples: int | None = None) -> dict:
           f"({stream_s:.0f} s of stream in {wall:.1f} s)")
     print(f"  concepts: {out['long_term']} long-term, {out['short_term']} short-term")
     for concept in lrn.long_term:
-        types = [frozenset(stream.types_overlapping(a, b)) for a, b in concept.occurrences]
-        counts: dict = {}
-        for t in types:
-            for name in t:
-                counts[name] = counts.get(name, 0) + 1
-        label = max(counts, key=counts.get) if counts else None
+        types, label = _types_and_label(stream, concept)
         pure = sum(t == frozenset({label}) for t in types) / max(1, len(types))
         print(f"    LM concept {concept.id}: dims {concept.dims}, {concept.length} samples, "
               f"n = {concept.n}, majority {label} ({stream.kinds.get(label)}), {pure:.0%} pure")
@@ -470,17 +465,22 @@ PAPER_READINGS = (
 )
 
 
+def _types_and_label(stream, concept):
+    """The planted types each occurrence overlaps, and the most frequent of them (or None)."""
+    types = [frozenset(stream.types_overlapping(a, b)) for a, b in concept.occurrences]
+    counts: dict = {}
+    for t in types:
+        for name in t:
+            counts[name] = counts.get(name, 0) + 1
+    return types, (max(counts, key=counts.get) if counts else None)
+
+
 def recovered(stream, lrn) -> bool:
     """One long-term concept per sensorimotor type, each >= 90 % pure, nothing else learned."""
     sm_types = sorted(t for t, k in stream.kinds.items() if k == "sensorimotor")
     labels = []
     for concept in lrn.long_term + lrn.short_term:
-        types = [frozenset(stream.types_overlapping(a, b)) for a, b in concept.occurrences]
-        counts: dict = {}
-        for t in types:
-            for name in t:
-                counts[name] = counts.get(name, 0) + 1
-        label = max(counts, key=counts.get) if counts else None
+        types, label = _types_and_label(stream, concept)
         if label is None or stream.kinds[label] != "sensorimotor":
             return False
         if any(concept is c for c in lrn.long_term):

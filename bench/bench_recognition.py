@@ -20,7 +20,7 @@ import numpy as np
 
 from app.behaviors import Avoid, Wander
 from app.experiment import RecognitionLog
-from app.session import Session
+from app.session import Observer, Session
 from smcl.concept_behavior import ConceptBehavior, ConceptBehaviorConfig
 
 SETTINGS = {
@@ -35,15 +35,11 @@ SETTINGS = {
 }
 
 
-class _Stream:
+class _Stream(Observer):
+    """Keeps a session's stream, the nearest thing's type and the winning behavior."""
+
     def __init__(self):
         self.sm, self.kinds, self.winner = [], [], []
-
-    def on_reset(self, s):
-        pass
-
-    def on_close(self, s):
-        pass
 
     def on_step(self, s, record, events):
         self.sm.append(record.sm)

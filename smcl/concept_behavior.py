@@ -230,12 +230,7 @@ class ConceptBehavior(Behavior):
         self._executing = self.replay_step
         if self.replay_step is not None:
             p = self.replay_step
-            if self.config.horizon is not None:  # forget the past at rate 1/H
-                keep = 1.0 - 1.0 / self.config.horizon
-                self._distance_sum *= keep
-                self._steps *= keep
-            self._distance_sum += float(np.sum((perceived - self._predicted[p]) ** 2))
-            self._steps += 1
+            self._add_distance(float(np.sum((perceived - self._predicted[p]) ** 2)))
             self.command = np.zeros(self.n_motors)
             self.command[self._motor_idx] = self._motors[p]
             self.activation = activation_of(self._distance_sum / self._steps)
@@ -273,15 +268,19 @@ class ConceptBehavior(Behavior):
         self._executing = offset + k - 1
         # d: the aligned stretch's mean distance, averaged over steps like a replay's (the
         # running mean since tracking began with horizon=None, else an exponential mean)
+        self._add_distance(float(d[offset]))
+        self.command = np.zeros(self.n_motors)
+        self.command[self._motor_idx] = self._motors[position]
+        self.activation = activation_of(self._distance_sum / self._steps)
+
+    def _add_distance(self, distance: float) -> None:
+        """Count one executed step's distance, forgetting the past at rate 1/H with a horizon."""
         if self.config.horizon is not None:
             keep = 1.0 - 1.0 / self.config.horizon
             self._distance_sum *= keep
             self._steps *= keep
-        self._distance_sum += float(d[offset])
+        self._distance_sum += distance
         self._steps += 1
-        self.command = np.zeros(self.n_motors)
-        self.command[self._motor_idx] = self._motors[position]
-        self.activation = activation_of(self._distance_sum / self._steps)
 
     def _windows(self, k: int) -> np.ndarray:
         """Return the concept's k-long stretches of predicted sensors, (L - k + 1, k, dims)."""

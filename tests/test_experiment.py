@@ -8,7 +8,7 @@ import pytest
 from app import experiment
 from app.experiment import ExperimentConfig, RecognitionLog, run_experiment, session_seed
 from app.scoring import TYPES
-from app.session import Session
+from app.session import Observer, Session
 from app.world import WorldConfig
 from smcl import ConfigError, LearnerConfig
 
@@ -24,15 +24,9 @@ class Spy:
         return []
 
 
-class Records:
+class Records(Observer):
     def __init__(self):
         self.sm, self.activations, self.truth = [], [], []
-
-    def on_reset(self, s):
-        pass
-
-    def on_close(self, s):
-        pass
 
     def on_step(self, s, record, events):
         self.sm.append(record.sm)
