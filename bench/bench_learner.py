@@ -332,18 +332,18 @@ def _old_paths(*, one_thread: bool):
         finite = np.isfinite(d_rows)
         return d_rows, best_j, float(d_rows[finite].min()) if finite.any() else np.inf, d_max
 
-    def quantiles(a, b, dims, m, q):
-        return np.array([motif.pair_quantile(a[:, k], b[:, k], m, q) for k in dims])
+    def quantiles(new, w, dims, m, q):
+        return np.array([motif.pair_quantile(new.data[:, k], w.data[:, k], m, q) for k in dims])
 
-    saved = (motif.motif_extrema, motif.pair_quantiles, matching._p_greater,
+    saved = (motif.motif_extrema, motif.window_quantiles, matching._p_greater,
              distance._WindowSpectrum.sliding_many)
-    motif.motif_extrema, motif.pair_quantiles = kernel, quantiles
+    motif.motif_extrema, motif.window_quantiles = kernel, quantiles
     matching._p_greater = _old_p_greater
     distance._WindowSpectrum.sliding_many = _old_sliding_many
     try:
         yield
     finally:
-        (motif.motif_extrema, motif.pair_quantiles, matching._p_greater,
+        (motif.motif_extrema, motif.window_quantiles, matching._p_greater,
          distance._WindowSpectrum.sliding_many) = saved
 
 
@@ -366,11 +366,11 @@ def _timed_run(X: np.ndarray) -> dict:
         return run
 
     real = (learner_module.match_pattern, learner_module.constrained_motif_discovery,
-            motif.motif_extrema, motif.pair_quantiles)
+            motif.motif_extrema, motif.window_quantiles)
     learner_module.match_pattern = timed("match", real[0])
     learner_module.constrained_motif_discovery = timed("cmd", real[1])
     motif.motif_extrema = timed("kernel", real[2])
-    motif.pair_quantiles = timed("quantile", real[3])
+    motif.window_quantiles = timed("quantile", real[3])
     try:
         lrn = learner_module.ConceptLearner(LearnerConfig())
         lrn.detector.update = timed("detect", lrn.detector.update)
@@ -379,7 +379,7 @@ def _timed_run(X: np.ndarray) -> dict:
         cpu, wall = time.process_time() - c0, time.perf_counter() - t0
     finally:
         (learner_module.match_pattern, learner_module.constrained_motif_discovery,
-         motif.motif_extrema, motif.pair_quantiles) = real
+         motif.motif_extrema, motif.window_quantiles) = real
     return {"cpu": cpu, "wall": wall, **clock, "kernel_calls": calls["kernel"],
             "learner": lrn, "events": events}
 

@@ -277,7 +277,7 @@ def _pair_motifs(new, w, n_sensors, l_min, l_max, w_hat, zeta, extension, combin
     if scale_quantile < 1.0:  # d_x of the dimensions that can hold a pair
         pairs = dims[(~new.flat[dims]).any(axis=1) & (~w.flat[dims]).any(axis=1)]
         scales = {} if pairs.size == 0 else dict(zip(
-            pairs.tolist(), pair_quantiles(new.data, w.data, pairs, w_hat, scale_quantile),
+            pairs.tolist(), window_quantiles(new, w, pairs, w_hat, scale_quantile),
             strict=True))
     for k in dims:
         a = new.data[:, k]
@@ -344,16 +344,85 @@ def pair_quantiles(a: np.ndarray, b: np.ndarray, dims: np.ndarray, m: int,
                    q: float) -> np.ndarray:
     """Return `pair_quantile` of the columns `dims` of the windows `a` and `b`, all at once.
 
-    The same numbers (the same lattice, the same sums in the same order), with one pass of numpy
-    over the dimensions instead of one per dimension.
+    The same numbers, to the bit (see `_lattice_quantiles`): of the lattice's pairs only those
+    that can reach the quantile are computed.
     """
-    ia = np.unique(np.linspace(0, a.shape[0] - m, QUANTILE_LATTICE).round().astype(np.intp))
-    ib = np.unique(np.linspace(0, b.shape[0] - m, QUANTILE_LATTICE).round().astype(np.intp))
-    steps = np.arange(m)
-    sa = np.ascontiguousarray(a[ia[:, None] + steps][:, :, dims].transpose(0, 2, 1))
-    sb = np.ascontiguousarray(b[ib[:, None] + steps][:, :, dims].transpose(0, 2, 1))
-    d = ((sa[:, None, :, :] - sb[None, :, :, :]) ** 2).mean(axis=3)  # (na, nb, len(dims))
-    return np.quantile(d.reshape(-1, len(dims)), q, axis=0)
+    return _lattice_quantiles(_Lattice(a, m), _Lattice(b, m), np.asarray(dims), q)
+
+
+def window_quantiles(new: Window, w: Window, dims: np.ndarray, m: int, q: float) -> np.ndarray:
+    """`pair_quantiles` of two windows, with each window's lattice made once and kept with it.
+
+    ``w_new`` meets every window of W in one CMD call, and a window of W meets every later
+    ``w_new``: their lattice subsequences and moments are cut once (in `Window.tables`).
+    """
+    return _lattice_quantiles(_window_lattice(new, m), _window_lattice(w, m), dims, q)
+
+
+class _Lattice:
+    """The lattice subsequences of `pair_quantile` of every column of `x`, and their moments.
+
+    Attributes
+    ----------
+    subs : numpy.ndarray, shape (n, D, m)
+        ``subs[p, k]`` is ``x[i_p : i_p + m, k]``, ``i_p`` the p-th lattice start.
+    mean, std : numpy.ndarray, shape (n, D)
+        Their means and (population) standard deviations.
+    big : numpy.ndarray, shape (D,)
+        The largest magnitude of each column on the lattice.
+    """
+
+    def __init__(self, x: np.ndarray, m: int) -> None:
+        starts = np.unique(np.linspace(0, x.shape[0] - m, QUANTILE_LATTICE).round()
+                           .astype(np.intp))
+        self.subs = np.ascontiguousarray(x[starts[:, None] + np.arange(m)].transpose(0, 2, 1))
+        self.mean = self.subs.mean(axis=2)
+        self.std = self.subs.std(axis=2)
+        self.big = np.abs(self.subs).max(axis=(0, 2))
+
+
+def _window_lattice(w: Window, m: int) -> _Lattice:
+    key = ("lattice", m)
+    if key not in w.tables:
+        w.tables[key] = _Lattice(w.data, m)
+    return w.tables[key]
+
+
+def _lattice_quantiles(la: _Lattice, lb: _Lattice, dims: np.ndarray, q: float) -> np.ndarray:
+    """The q-quantile of each dimension's lattice-pair distances, computing few of them.
+
+    Notes
+    -----
+    A pair's mean point-wise distance is ``(mu_a - mu_b)^2 + var(a - b)``, and
+    ``(s_a - s_b)^2 <= var(a - b) <= (s_a + s_b)^2`` (Cauchy-Schwarz on the covariance), so the
+    moments bound every pair from both sides; the bounds are widened by far more than their
+    rounding (a relative 1e-9 and 1e-9 of the squared magnitude). np.quantile reads two order
+    statistics, both among the ``top = n - floor(q (n - 1))`` largest distances (one more is
+    kept against the rounding of ``q (n - 1)``). Let ``L`` be the top-th largest lower bound: at
+    least ``top`` pairs lie at or above it, so a pair whose upper bound is below ``L`` lies below
+    every one of those order statistics. Only the others are computed (about 5 % of the pairs on
+    a session's stream), with the arithmetic of `pair_quantile` (the same bits), and the rest
+    stand in as -1, below every distance: np.quantile then reads the same two values.
+    """
+    dims = np.asarray(dims, dtype=np.intp)
+    na, nb, nd = la.subs.shape[0], lb.subs.shape[0], dims.size
+    n = na * nb
+    mu_a, s_a = la.mean[:, None, dims], la.std[:, None, dims]
+    mu_b, s_b = lb.mean[None, :, dims], lb.std[None, :, dims]
+    gap = (mu_a - mu_b) ** 2  # (na, nb, nd)
+    big = np.maximum(la.big[dims], lb.big[dims])
+    slack = 1e-9 * big * big
+    low = ((gap + (s_a - s_b) ** 2) * (1 - 1e-9) - slack).reshape(n, nd)
+    high = ((gap + (s_a + s_b) ** 2) * (1 + 1e-9) + slack).reshape(n, nd)
+    top = min(n, n - int(np.floor(q * (n - 1))) + 1)
+    floor = np.partition(low, n - top, axis=0)[n - top]  # (nd,): the top-th largest bound
+    p, k = np.nonzero(high >= floor)
+    i, j = np.divmod(p, nb)
+    dim = dims[k]
+    diff = la.subs[i, dim] - lb.subs[j, dim]  # (pairs, m), as pair_quantile's last axis
+    d = np.full((n, nd), -1.0)
+    d[p, k] = (diff**2).mean(axis=1)
+    return np.quantile(d, q, axis=0)
 
 
 def same_instance(a: tuple[int, int], b: tuple[int, int]) -> bool:

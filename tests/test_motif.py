@@ -208,3 +208,46 @@ def test_pair_quantiles_of_all_dimensions_are_pair_quantile_of_each():
     for q in (0.5, 0.97, 1.0):
         got = pair_quantiles(a, b, dims, 12, q)
         assert [float(x) for x in got] == [pair_quantile(a[:, k], b[:, k], 12, q) for k in dims]
+
+
+@pytest.mark.parametrize("kind", ["noise", "integers", "offset", "silent"])
+def test_pair_quantiles_filtering_by_moments_keeps_every_bit(kind):
+    """The moment bounds leave out only pairs below the quantile: the same numbers to the bit,
+    on ties (integer data), a large common offset (the bounds cancel), silent stretches, and
+    lattices shorter than QUANTILE_LATTICE."""
+    from smcl.motif import pair_quantile, pair_quantiles
+
+    rng = np.random.default_rng(7)
+    for _ in range(25):
+        la, lb = (int(v) for v in rng.integers(20, 700, 2))
+        d = int(rng.integers(1, 5))
+        m = int(rng.integers(2, min(la, lb, 30)))
+        if kind == "noise":
+            a, b = rng.standard_normal((la, d)), rng.standard_normal((lb, d))
+        elif kind == "integers":
+            a = rng.integers(0, 3, (la, d)).astype(float)
+            b = rng.integers(0, 3, (lb, d)).astype(float)
+        elif kind == "offset":
+            a = np.cumsum(rng.standard_normal((la, d)), axis=0) + 1e6
+            b = np.cumsum(rng.standard_normal((lb, d)), axis=0) + 1e6
+        else:
+            a, b = np.zeros((la, d)), np.zeros((lb, d))
+            a[la // 3 : la // 2] = 1.0
+            b[: lb // 4] = rng.standard_normal((lb // 4, d))
+        for q in (0.0, 0.5, 0.97, 0.999, 1.0):
+            got = pair_quantiles(a, b, np.arange(d), m, q)
+            assert [float(x) for x in got] == [pair_quantile(a[:, k], b[:, k], m, q)
+                                               for k in range(d)]
+
+
+def test_window_quantiles_keep_the_lattice_with_the_window(stream):
+    """CMD's d_x through the windows' kept lattices: pair_quantiles of their data, twice."""
+    from smcl.motif import pair_quantiles, window_quantiles
+
+    X = stream.X
+    new, w = _window(X, 1500), _window(X, 900)
+    dims = np.array([0, 1, 3, 8, 9])
+    for _ in range(2):
+        got = window_quantiles(new, w, dims, W_HAT, 0.97)
+        assert got.tobytes() == pair_quantiles(new.data, w.data, dims, W_HAT, 0.97).tobytes()
+    assert any(key[0] == "lattice" for key in w.tables)
