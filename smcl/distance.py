@@ -45,7 +45,6 @@ __all__ = [
 # Rows of the distance matrix computed at a time: a (256 x 2377) float32 block is 2.4 MB and
 # stays in cache while it is reduced (never materialise the whole matrix).
 _BLOCK_ROWS = 256
-_NEAR_PAIRS = 256  # pairs re-scored per row from float32 at most (past that, float64 first)
 _U32 = float(np.finfo(np.float32).eps) / 2  # unit roundoffs
 _U64 = float(np.finfo(np.float64).eps) / 2
 
@@ -502,9 +501,9 @@ def motif_extrema(
     Every result is exact, whatever the BLAS rounds. Float32 gives each row an interval for its
     minimum (and maximum): ``G`` errs by at most ``(m + 4) u (|a_i| |b_j| + S_b(j) / 2)``
     (Euclidean norms, u the unit roundoff: the inputs' rounding and an (m + 1)-term dot
-    product). A row whose interval can hold an answer is resolved: its pairs whose ``G`` lies
-    within that bound of the row's extreme are recomputed in float64, and those within float64's
-    bound are re-scored exactly on the raw series (ties: the smallest column). A quarter of the
+    product). A row whose interval can hold an answer is resolved: its products are recomputed
+    in float64, and its pairs within float64's bound of the row's extreme are re-scored exactly
+    on the raw series (ties: the smallest column). A quarter of the
     rows of a session's stream hold such near-equal pairs (near-identical stretches): without
     this, which one won depended on the BLAS, its thread count and the product's shape.
 
@@ -540,7 +539,7 @@ def motif_extrema(
             rest = rows[~known.known[rows] & ~is_wanted[rows]]
             todo = np.union1d(want[~known.known[want]],
                               kernel.could_hold(rest, low) if low > 0.0 else rest[:0])
-        kernel.scan(todo, wanted=is_wanted[todo], all_wanted=all_wanted, low=low)
+        kernel.scan(todo)
         low, low_row = min((low, low_row), kernel.settle(want, rows, all_wanted))
         if c.want_max:
             high = kernel.settle_largest(rows)
@@ -717,15 +716,13 @@ class _MotifKernel:
         return rows[np.maximum(gap_mu, gap_s) ** 2 * (1 - 1e-9) <= low]
 
     # -------------------------------------------------------------- float32 pass
-    def scan(self, rows: np.ndarray, *, wanted: np.ndarray, all_wanted: bool,
-             low: float) -> None:
-        """Give `rows` their intervals, and exact minima to those that count now.
+    def scan(self, rows: np.ndarray) -> None:
+        """Give `rows` their intervals from a float32 product (exact where every pair is banned).
 
-        Those are the `wanted` ones (a mask over `rows`; all, or those that can hold the
-        smallest minimum among them) and those that can come below `low` (or the smallest
-        distance found meanwhile). Their exact minima come from the pairs within the rounding
-        bound of their best, re-scored (a few per row, `_NEAR_PAIRS` at most: past that the row
-        is left to `resolve_min`).
+        The rows that count are made exact afterwards (`settle`: a float64 product, then the
+        pairs within its rounding bound re-scored). Before, the pairs within float32's bound of
+        each row's best were re-scored here; on a session's stream those were many (held
+        commands, steady distances: near-equal pairs) and the float64 product was cheaper.
         """
         if rows.size == 0:
             return
@@ -733,7 +730,6 @@ class _MotifKernel:
         left = _augmented(side.sub[rows], None, right=False)
         right = c.right(np.float32)
         block = np.empty((min(_BLOCK_ROWS, rows.size), cols.size), dtype=np.float32)
-        low_want = np.inf
         with one_blas_thread():
             for r0 in range(0, rows.size, _BLOCK_ROWS):
                 span = slice(r0, min(r0 + _BLOCK_ROWS, rows.size))
@@ -754,39 +750,11 @@ class _MotifKernel:
                 top = g.argmax(axis=1)
                 g_max = g[at, top].astype(np.float64)
                 banned = np.isinf(g_max)
-                lo_up = np.where(banned, np.inf, self.exact(r, cols[top]))
-                lo_low = np.where(banned, np.inf, (sq_a - 2.0 * (g_max + e_row)) / m * c.sq
-                                  * (1 - 1e-12))
-                k_.lo_up[r], k_.lo_low[r], k_.lo_j[r] = lo_up, lo_low, cols[top]
+                k_.lo_up[r] = np.where(banned, np.inf, self.exact(r, cols[top]))
+                k_.lo_low[r] = np.where(banned, np.inf, (sq_a - 2.0 * (g_max + e_row)) / m
+                                        * c.sq * (1 - 1e-12))
+                k_.lo_j[r] = cols[top]
                 k_.lo_exact[r], k_.known[r] = banned, True
-                w = wanted[span]
-                if w.any():
-                    low_want = min(low_want, float(lo_up[w].min()))
-                low = min(low, float(lo_up.min()))
-                wanted_now = w if all_wanted else w & (lo_low <= low_want)
-                need = ~banned & (wanted_now | (lo_low <= low))
-                if need.any():
-                    self._near(g, r, top, g_max, e_row, np.flatnonzero(need))
-
-    def _near(self, g, r, top, g_max, e_row, need) -> None:
-        """Exact minima of rows `need` of a float32 block from their pairs near the best."""
-        k_, cols = self.known, self.c.cols
-        floor = _f32_down(g_max[need] - self._err(r[need], top[need], _U32) - e_row[need])
-        k, j = np.nonzero(g[need] >= floor[:, None])
-        k = need[k]
-        # the pair bound, tighter than the row's: drop the pairs it rules out
-        keep = g[k, j] + self._err(r[k], j, _U32) >= g_max[k] - self._err(r[k], top[k], _U32)
-        k, j = k[keep], j[keep]
-        count = np.bincount(k, minlength=r.size)
-        few = count[k] <= _NEAR_PAIRS
-        k, j = k[few], j[few]
-        vals = self.exact(r[k], cols[j])
-        order = np.lexsort((j, vals, k))  # per row: the smallest distance, then column
-        first = order[np.flatnonzero(np.diff(k[order], prepend=-1))]
-        rows = r[k[first]]
-        k_.lo_low[rows] = k_.lo_up[rows] = vals[first]
-        k_.lo_j[rows] = cols[j[first]]
-        k_.lo_exact[rows] = True
 
     # -------------------------------------------------------------- float64 resolution
     def _products64(self, rows: np.ndarray) -> np.ndarray:
@@ -835,12 +803,6 @@ def _gap(x: np.ndarray, ys: np.ndarray) -> np.ndarray:
     below = ys[np.maximum(k - 1, 0)]
     above = ys[np.minimum(k, ys.size - 1)]
     return np.minimum(np.abs(x - below), np.abs(x - above))
-
-
-def _f32_down(x: np.ndarray) -> np.ndarray:
-    """`x` rounded down to float32 (a threshold that keeps every candidate)."""
-    y = x.astype(np.float32)
-    return np.where(y > x, np.nextafter(y, np.float32(-np.inf)), y)
 
 
 def _sliding_moments(x: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
