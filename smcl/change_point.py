@@ -27,7 +27,7 @@ import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
 from smcl.config import LearnerConfig
-from smcl.errors import InputError, check_matrix, check_vector
+from smcl.errors import MAX_ABS, InputError, check_matrix, check_vector
 
 __all__ = ["RSST", "ChangeDetector", "ChangePoint", "rsst"]
 
@@ -421,7 +421,9 @@ class RSST:
             `x` is not a finite numeric vector of length ``n_dims``, or has a value above
             1e100 in magnitude (its square would overflow); nothing changes.
         """
-        x = check_vector(x, self.n_dims)
+        if not (type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (self.n_dims,)
+                and x.size and np.abs(x).max() <= MAX_ABS):  # NaN fails the comparison too
+            x = check_vector(x, self.n_dims)  # the general case, and the error that says why
         s, keep = self.n_seen, self._keep
         self._buf[:, s % keep] = x
         self._buf[:, s % keep + keep] = x

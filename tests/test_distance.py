@@ -328,3 +328,38 @@ def test_a_window_of_w_remembers_rows_across_later_windows():
         finite = np.isfinite(expected[0])
         np.testing.assert_array_equal(got[1][finite], expected[1][finite])
         assert got[2] == expected[2]
+
+
+@pytest.mark.parametrize("kind", ["near_ties", "walk", "noise"])
+def test_motif_kernel_one_seed_from_a_wide_span_against_the_naive_twin(kind):
+    """One seed wanted from a wide span (the fresh rows are pruned by their moments once a first
+    quarter is scanned): d_n, the smallest wanted minimum and its pair as the naive twin's."""
+    from smcl.distance import MotifColumns, motif_extrema
+
+    rng = np.random.default_rng(11)
+    n, m = 700, 12
+    for _ in range(4):
+        if kind == "near_ties":
+            a, b = _stream_with_near_ties(rng, n), _stream_with_near_ties(rng, n)
+        elif kind == "walk":
+            a, b = np.cumsum(rng.standard_normal((2, n)), axis=1)
+        else:
+            a, b = rng.standard_normal((2, n))
+        ok_a, ok_b = rng.random(n - m + 1) < 0.8, rng.random(n - m + 1) < 0.8
+        band = (-30, 30)
+        full, matrix = _naive_row_minima(a, b, m, band, ok_a, ok_b)
+        wanted = np.zeros(n - m + 1, bool)
+        wanted[100:500] = True
+        d_rows, best_j, d_min, _ = motif_extrema(a, ok_a, MotifColumns(b, ok_b, m, band),
+                                                 wanted=wanted, all_wanted=False)
+        assert d_min == pytest.approx(full[np.isfinite(full)].min(), rel=1e-9, abs=1e-12)
+        span = np.where(wanted & ok_a, full, np.inf)
+        best = span.min()
+        at = np.flatnonzero(np.isfinite(d_rows))
+        assert at.size and np.all(d_rows[at] == d_rows[at][0])
+        assert d_rows[at][0] == pytest.approx(best, rel=1e-9, abs=1e-12)
+        assert set(at.tolist()) <= set(np.flatnonzero(span <= best * (1 + 1e-9) + 1e-12).tolist())
+        for i in at:
+            assert full[i] == pytest.approx(d_rows[i], rel=1e-9, abs=1e-12)
+            assert matrix[i, best_j[i]] == pytest.approx(d_rows[i], rel=1e-9, abs=1e-12)
+            assert ok_b[best_j[i]] and not band[0] < best_j[i] - i < band[1]
