@@ -38,7 +38,7 @@ from app.behaviors import Avoid, Wander
 from app.scoring import TYPES, Recognition, categorise, interactions, most_active, score_concept
 from app.session import Session
 from app.world import WorldConfig
-from smcl.concept_behavior import TRIGGERS, ConceptBehavior, ConceptBehaviorConfig
+from smcl.concept_behavior import MODELS, TRIGGERS, ConceptBehavior, ConceptBehaviorConfig
 from smcl.config import LearnerConfig
 from smcl.errors import ConfigError
 from smcl.learner import ConceptLearner
@@ -416,7 +416,9 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
                      "minutes": cfg.minutes, "seed": cfg.seed, "memory": cfg.memory,
                      "merge_partials": cfg.merge_partials, "horizon": cfg.behavior.horizon,
                      "trigger": cfg.behavior.trigger, "track_length": cfg.behavior.track_length,
-                     "scale_quantile": cfg.learner.scale_quantile, "workers": cfg.workers},
+                     "scale_quantile": cfg.learner.scale_quantile, "model": cfg.behavior.model,
+                     "exemplars": cfg.learner.exemplars,
+                     "exemplar_margin": cfg.learner.exemplar_margin, "workers": cfg.workers},
         "learning_sessions": rows,
         "recognition": rec,
         "partial_over_full": {"steps": partial_over_full, "contested_steps": contested,
@@ -450,8 +452,10 @@ def format_table(result: dict) -> str:
     lines = [
         f"smcl experiment: {p['sessions']} sessions of {p['minutes']:g} simulated minutes, "
         f"learner in every {p['learn_every']}th (memory: {p['memory']}, trigger: {p['trigger']}, "
-        f"track length: {p.get('track_length')}, horizon: {p['horizon']}, CMD d_x quantile: "
-        f"{p.get('scale_quantile')}, merge partials: {p['merge_partials']}, seed {p['seed']})",
+        f"track length: {p.get('track_length')}, model: {p.get('model')}, exemplars: "
+        f"{p.get('exemplars')} (margin {p.get('exemplar_margin')}), horizon: {p['horizon']}, "
+        f"CMD d_x quantile: {p.get('scale_quantile')}, merge partials: {p['merge_partials']}, "
+        f"seed {p['seed']})",
         "",
         f"{'learning session':>16} {'basic (of 4)':>13} {'extra':>6} {'partial':>8} "
         f"{'(unmerged)':>10} {'duplicate':>10} {'types learned'}",
@@ -527,6 +531,13 @@ def add_arguments(parser) -> None:
                              "phase of the last --track-length samples)")
     parser.add_argument("--track-length", type=int, default=d.behavior.track_length,
                         help="samples a tracking concept behavior aligns at each step")
+    parser.add_argument("--model", choices=MODELS, default=d.behavior.model,
+                        help="what a tracking concept behavior aligns with: the concept's "
+                             "exemplars on all sensors, or its center (the paper's concept)")
+    parser.add_argument("--exemplars", type=int, default=d.learner.exemplars,
+                        help="instances a concept keeps as exemplars (0 = none, the paper's)")
+    parser.add_argument("--exemplar-margin", type=int, default=d.learner.exemplar_margin,
+                        help="samples of context kept each side of an exemplar")
     parser.add_argument("--quantile", type=float, default=d.learner.scale_quantile,
                         help="CMD's d_x: this quantile of the pair distances (1 = the "
                              "paper's maximum)")
@@ -554,12 +565,14 @@ def config_from_args(args) -> ExperimentConfig:
     if args.workers is not None:
         kwargs["workers"] = args.workers
     behavior = ConceptBehaviorConfig(trigger=args.trigger, horizon=args.horizon or None,
-                                     track_length=args.track_length)
+                                     track_length=args.track_length, model=args.model)
     return ExperimentConfig(sessions=args.sessions, learn_every=args.learn_every,
                             minutes=args.minutes, seed=args.seed, memory=args.memory,
                             merge_partials=args.merge_partials, behavior=behavior,
-                            save_dir=args.save_dir, learner=LearnerConfig(l_min=args.l_min,
-                                                          scale_quantile=args.quantile),
+                            save_dir=args.save_dir,
+                            learner=LearnerConfig(l_min=args.l_min, scale_quantile=args.quantile,
+                                                  exemplars=args.exemplars,
+                                                  exemplar_margin=args.exemplar_margin),
                             **kwargs)
 
 

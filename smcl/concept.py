@@ -3,7 +3,8 @@
 A concept is the tuple ``{c, mu, sigma, n}``: ``c`` the mean time series of its instances, ``mu``
 the mean of the point-wise distances between them, ``sigma`` their variance and ``n`` the number of
 instances. Here a concept also records which dimensions of the sensorimotor vector it covers, its
-kind and where every instance sits in the stream.
+kind, where every instance sits in the stream and, optionally, the instances themselves as the
+robot lived them (``exemplars``, ours: see `Concept.add_exemplar`).
 """
 
 from __future__ import annotations
@@ -63,6 +64,12 @@ class Concept:
     constant_dims : tuple of int
         Motor dimensions that were constant in both instances and were put back into ``center``
         (they take part in matching like the others).
+    exemplars : list of numpy.ndarray, each (L_i, D)
+        Ours, not the paper's: the most recent instances as they were in the stream, over *all*
+        ``D`` dimensions of the sensorimotor vector and with a margin of context on each side
+        (``LearnerConfig.exemplars`` / ``exemplar_margin``). The statistics ``{c, mu, sigma, n}``
+        do not use them; a concept behavior may recognise with them (``model="exemplars"``,
+        docs/experiment.md). Empty when the learner keeps none (the paper's concept).
     """
 
     id: int
@@ -75,6 +82,7 @@ class Concept:
     occurrences: list[tuple[int, int]] = field(default_factory=list)
     born: int = 0
     constant_dims: tuple[int, ...] = ()
+    exemplars: list[np.ndarray] = field(default_factory=list, repr=False)
 
     def __post_init__(self) -> None:
         """Normalise the fields' types (so that a concept loaded from disk is the same)."""
@@ -85,6 +93,7 @@ class Concept:
         self.mu = float(self.mu)
         self.sigma = float(self.sigma)
         self.n = int(self.n)
+        self.exemplars = [_as_rows(e) for e in self.exemplars]
         if self.center.shape[1] != len(self.dims):
             raise InputError(
                 f"concept {self.id}: center has {self.center.shape[1]} columns for "
@@ -92,6 +101,16 @@ class Concept:
             )
         if self.kind not in KINDS:
             raise InputError(f"concept kind must be one of {KINDS}, got {self.kind!r}")
+
+    def add_exemplar(self, segment, limit: int) -> None:
+        """Keep `segment` (a ``(L, D)`` stretch of the stream) as an exemplar, the newest `limit`.
+
+        Older exemplars beyond `limit` are forgotten first; ``limit = 0`` keeps none.
+        """
+        if limit < 1:
+            return
+        self.exemplars.append(_as_rows(segment, copy=True))
+        del self.exemplars[:-limit]
 
     @property
     def length(self) -> int:
@@ -110,6 +129,7 @@ class Concept:
         occurrences: list[tuple[int, int]],
         born: int = 0,
         constant_dims: tuple[int, ...] = (),
+        exemplars: list[np.ndarray] = (),
     ) -> Concept:
         """Build a concept from the two instances of a motif.
 
@@ -129,6 +149,8 @@ class Concept:
             Sample index of the discovery.
         constant_dims : tuple of int
             Constant motor dimensions included in `dims`.
+        exemplars : sequence of numpy.ndarray
+            The two instances as exemplars (see the class), if the learner keeps them.
 
         Returns
         -------
@@ -156,6 +178,7 @@ class Concept:
             occurrences=list(occurrences),
             born=born,
             constant_dims=constant_dims,
+            exemplars=list(exemplars),
         )
 
     def accommodate(self, instance, occurrence: tuple[int, int] | None = None) -> Accommodation:
@@ -208,3 +231,13 @@ class Concept:
         if occurrence is not None:
             self.occurrences.append((int(occurrence[0]), int(occurrence[1])))
         return Accommodation(mu_bar=mu_bar, sigma_bar=sigma_bar)
+
+
+def _as_rows(segment, copy: bool = False) -> np.ndarray:
+    """Return `segment` as a finite float64 ``(L, D)`` array with L >= 1 (InputError otherwise)."""
+    arr = np.array(segment, dtype=np.float64) if copy else np.asarray(segment, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[0] < 1:
+        raise InputError(f"an exemplar must be a non-empty (L, D) array, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError("an exemplar has non-finite values (NaN or inf)")
+    return arr

@@ -33,6 +33,18 @@ therefore a choice (``ConceptBehaviorConfig.trigger``); ``"track"`` measured bes
     the robot meets an object decides which part of the concept it lives through first (a
     cube's corners come at any phase); a replay that can only run forward from its start loses
     the phase, a tracking one keeps it.
+
+What a tracking behavior aligns the robot's recent senses with is ``ConceptBehaviorConfig.model``:
+
+``"center"`` (the paper's concept)
+    The concept's mean time series ``c``, on the concept's own sensor dimensions.
+``"exemplars"`` (ours, default)
+    The concept's exemplars (``Concept.exemplars``: its newest instances as the robot lived them,
+    all sensors, with some context each side): the best stretch of any of them. A mean of
+    instances met at different distances and angles is none of them, and a concept's own
+    dimensions are only those where its first two instances agreed; the instances themselves,
+    on every sensor, say more. A concept without exemplars (the learner kept none) falls back to
+    its center.
 """
 
 from __future__ import annotations
@@ -49,6 +61,7 @@ from smcl.errors import ConfigError, check_vector
 
 TRIGGERS = ("start_match", "loop", "track")
 COMPARES = ("sensorimotor", "sensors")
+MODELS = ("exemplars", "center")
 
 
 class ConceptLike(Protocol):
@@ -87,6 +100,10 @@ class ConceptBehaviorConfig:
     track_length : int
         Samples aligned at each step with ``trigger="track"`` (default 20 = 1 s; 10 to 40
         measured within 1.5 points of each other, 80 worse: docs/experiment.md).
+    model : {"exemplars", "center"}
+        What ``trigger="track"`` aligns with: the concept's exemplars on all sensors (default) or
+        its center on its own sensor dimensions (the paper's concept); see the module docstring.
+        The other triggers always replay the center.
     horizon : int or None
         None (the paper): ``d`` is the distance summed since the replay started over the steps
         executed since. An integer H (ours): ``d`` is an exponentially weighted mean with a time
@@ -106,11 +123,14 @@ class ConceptBehaviorConfig:
     abort_distance: float = 1.0
     horizon: int | None = 1
     track_length: int = 20
+    model: str = "exemplars"
 
     def __post_init__(self) -> None:
         """Reject settings that cannot work."""
         if self.compare not in COMPARES:
             raise ConfigError(f"compare must be one of {COMPARES}, got {self.compare!r}")
+        if self.model not in MODELS:
+            raise ConfigError(f"model must be one of {MODELS}, got {self.model!r}")
         if self.trigger not in TRIGGERS:
             raise ConfigError(f"trigger must be one of {TRIGGERS}, got {self.trigger!r}")
         if self.horizon is not None and (not isinstance(self.horizon, int) or self.horizon < 1):
@@ -184,6 +204,10 @@ class ConceptBehavior(Behavior):
         # index of the concept's onset when its sensors start silent, else None
         self._onset = int(active[0]) if active.size and active[0] > 0 else None
         self._window_cache: np.ndarray | None = None
+        self._bank = None
+        if self.config.trigger == "track" and self.config.model == "exemplars":
+            self._bank = _ExemplarBank.of(getattr(concept, "exemplars", ()), n_sensors,
+                                          n_motors, self.config.track_length)
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -198,6 +222,9 @@ class ConceptBehavior(Behavior):
         self.activation = 0.0
         self.command = np.zeros(self.n_motors)
         self.replays_started = 0
+        self._quiet = 0
+        if self._bank is not None:
+            self._bank.reset()
         if self.config.trigger == "loop":
             self._begin(0, 0.0, 0)
 
@@ -220,7 +247,11 @@ class ConceptBehavior(Behavior):
     # ------------------------------------------------------------------ one control step
     def step(self, sensors: np.ndarray, t: float) -> None:
         """Advance the replay by one sample, or look for a start, and update the activation."""
-        perceived = check_vector(sensors, self.n_sensors, what="sensor vector")[self._sensor_idx]
+        sensors = check_vector(sensors, self.n_sensors, what="sensor vector")
+        if self._bank is not None:
+            self._track_exemplars(sensors)
+            return
+        perceived = sensors[self._sensor_idx]
         self._history.append(perceived)
         if self.config.trigger == "track":
             self._track()
@@ -273,6 +304,25 @@ class ConceptBehavior(Behavior):
         self.command[self._motor_idx] = self._motors[position]
         self.activation = activation_of(self._distance_sum / self._steps)
 
+    def _track_exemplars(self, sensors: np.ndarray) -> None:
+        bank = self._bank
+        bank.push(sensors)
+        self._quiet = 0 if np.any(sensors > self.config.silence_level) else self._quiet + 1
+        found = bank.nearest()
+        if found is None or self._quiet >= bank.k:  # nothing in range for k steps: idle
+            self._idle()
+            self._executing = None
+            self.activation = 0.0
+            self.command = np.zeros(self.n_motors)
+            return
+        row, distance = found
+        if self.replay_step is None:
+            self.replays_started += 1
+        self.replay_step = int(bank.position[row])
+        self._add_distance(distance)
+        self.command = bank.command[row].copy()
+        self.activation = activation_of(self._distance_sum / self._steps)
+
     def _add_distance(self, distance: float) -> None:
         """Count one executed step's distance, forgetting the past at rate 1/H with a horizon."""
         if self.config.horizon is not None:
@@ -317,3 +367,107 @@ class ConceptBehavior(Behavior):
         if d.mean() <= self.config.start_tolerance:
             # the first k-1 matched samples count as executed; step() executes sample k-1 now
             self._begin(k - 1, float(d[:-1].sum()), k - 1)
+
+
+class _ExemplarBank:
+    """Every ``k``-long stretch of a concept's exemplars, compared with the robot's last ``k``
+    sensor readings at every step, incrementally.
+
+    The exemplars' sensor columns are laid end to end in one series ``E``. Each step `push`
+    computes the point distances ``P_t[j] = |x_t - E[j]|^2`` (summed over all sensors) and updates
+    the distance of every stretch, ``D_t[o] = sum_i P_(t-k+1+i)[o+i]``, by the sliding identity
+
+        D_t[o] = D_(t-1)[o-1] + P_t[o+k-1] - P_(t-k)[o-1],
+
+    so a step costs a few passes over ``E`` instead of ``k`` times as many. Stretches that cross
+    from one exemplar into the next, or have no sample after them to replay, are never chosen.
+    ``D`` is recomputed from the kept ``P`` every `REFRESH` steps so rounding cannot drift.
+
+    Attributes
+    ----------
+    k : int
+        Stretch length.
+    position : numpy.ndarray of int
+        For each stretch start ``o``: the index, within its exemplar, of the sample after it
+        (the replay position).
+    command : numpy.ndarray, shape (len(position), n_motors)
+        The exemplar's motor commands at that position.
+    """
+
+    REFRESH = 1000
+
+    def __init__(self, series, motors, valid, position, k):
+        self.k = k
+        self._e = series
+        self._e2 = np.einsum("ij,ij->i", series, series)
+        self._n = series.shape[0] - k + 1
+        self._invalid = ~valid
+        self.position = position
+        self.command = motors[np.minimum(np.arange(self._n) + k, series.shape[0] - 1)]
+        self.reset()
+
+    @classmethod
+    def of(cls, exemplars, n_sensors: int, n_motors: int, k: int) -> _ExemplarBank | None:
+        """Build the bank of `exemplars` ((L_i, n_sensors + n_motors) arrays), or None if none fits."""
+        usable = [np.asarray(e, dtype=float) for e in exemplars]
+        usable = [e for e in usable if e.ndim == 2 and e.shape[1] == n_sensors + n_motors
+                  and e.shape[0] > k]
+        if not usable:
+            return None
+        series = np.ascontiguousarray(np.concatenate([e[:, :n_sensors] for e in usable]))
+        motors = np.concatenate([e[:, n_sensors:] for e in usable])
+        valid = np.zeros(series.shape[0] - k + 1, dtype=bool)
+        position = np.zeros(series.shape[0] - k + 1, dtype=np.intp)
+        begin = 0
+        for e in usable:
+            starts = np.arange(e.shape[0] - k)  # stretches followed by a sample to replay
+            valid[begin + starts] = True
+            position[begin + starts] = starts + k
+            begin += e.shape[0]
+        return cls(series, motors, valid, position, k)
+
+    def reset(self) -> None:
+        """Forget the readings seen so far."""
+        self._p: deque[np.ndarray] = deque(maxlen=self.k + 1)
+        self._heads = np.zeros((self.k, self.k))  # P_t[:k] of the last k steps, ring by t % k
+        self._t = 0
+        self._d: np.ndarray | None = None
+        self._since_refresh = 0
+
+    def push(self, x: np.ndarray) -> None:
+        """Take one step's sensor readings ``x`` (n_sensors,)."""
+        p = self._e2 - 2.0 * (self._e @ x) + float(x @ x)
+        self._p.append(p)
+        k, n = self.k, self._n
+        self._heads[self._t % k] = p[:k]
+        self._t += 1
+        if len(self._p) < k:
+            return
+        if self._d is None or self._since_refresh >= self.REFRESH:
+            self._d = self._exact()
+            self._since_refresh = 0
+            return
+        old = self._p[0]  # P_(t-k)
+        d = np.empty(n)
+        d[1:] = self._d[:-1] + p[k:k + n - 1] - old[:n - 1]
+        steps = np.arange(k)  # P_(t-k+1+i)[i]: row (t - k + 1 + i) mod k of the ring
+        d[0] = self._heads[(self._t - k + steps) % k, steps].sum()
+        self._d = d
+        self._since_refresh += 1
+
+    def _exact(self) -> np.ndarray:
+        recent = list(self._p)[-self.k:]
+        return np.sum([q[i:i + self._n] for i, q in enumerate(recent)], axis=0)
+
+    def nearest(self) -> tuple[int, float] | None:
+        """Return the stretch nearest the last ``k`` readings pushed and its distance, or None
+        before ``k`` readings.
+
+        The distance is the mean over the ``k`` samples of the squared distance summed over all
+        sensors.
+        """
+        if self._d is None:
+            return None
+        d = np.where(self._invalid, np.inf, self._d)
+        row = int(np.argmin(d))
+        return row, max(float(d[row]), 0.0) / self.k

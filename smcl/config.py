@@ -115,6 +115,14 @@ class LearnerConfig:
         from the few pairs where one side spins in place at full speed or faces a wall head on,
         which sets a threshold that admits every type of surface; docs/learner.md has the
         measured effect.
+    exemplars : int
+        Ours: how many of a concept's instances it keeps as they were in the stream (the newest;
+        ``Concept.exemplars``), over all dimensions and with ``exemplar_margin`` samples of context
+        each side, for its behavior to recognise with (``ConceptBehaviorConfig.model``). 0 keeps
+        none (the paper's concept is its statistics only). Default 16.
+    exemplar_margin : int
+        Samples of context kept before and after each exemplar (as far as its window reaches).
+        Default 50 (2.5 s): measured best of 0-100 on recorded streams (docs/experiment.md).
     hankel_window : int or None
         Length w of each Hankel column (Algorithm 1's M); None means ``l_min // 10`` (paper: 12).
     hankel_columns : int or None
@@ -192,6 +200,8 @@ class LearnerConfig:
     max_seeds: int = 1
     cmd_metric: str = "euclidean"
     scale_quantile: float = 0.97
+    exemplars: int = 16
+    exemplar_margin: int = 50
     # --- change point discovery (RSST)
     hankel_window: int | None = None
     hankel_columns: int | None = None
@@ -348,6 +358,9 @@ class LearnerConfig:
             raise ConfigError(
                 f"scale_quantile must be a number in (0, 1], got {self.scale_quantile!r}"
             )
+        for name in ("exemplars", "exemplar_margin"):
+            if not _is_int(getattr(self, name)) or getattr(self, name) < 0:
+                raise ConfigError(f"{name} must be an integer >= 0, got {getattr(self, name)!r}")
         if not _is_int(self.max_seeds) or self.max_seeds < 1:
             raise ConfigError(f"max_seeds must be an integer >= 1, got {self.max_seeds!r}")
         for name in ("count_repeats", "cmd_all_windows", "complete_motor"):

@@ -308,11 +308,18 @@ class ConceptLearner:
             # a stretched match is resampled back to the concept's length (Eq. 9 needs it)
             instance = resample(instance, concept.length)
             concept.accommodate(instance, occurrence=occ)
+            concept.add_exemplar(self._context(data, cand.offset, cand.offset + cand.length),
+                                 self.config.exemplars)
         return Match(
             t=t, decided=now, concept_id=concept.id, memory=memory, p_value=cand.p_value,
             offset=cand.offset, start=occ[0], stop=occ[1], distance=cand.distance,
             n_accepted=result.n_accepted, repeat=repeat,
         )
+
+    def _context(self, data: np.ndarray, i0: int, i1: int) -> np.ndarray:
+        """An instance ``data[i0:i1]`` with ``exemplar_margin`` samples each side, within `data`."""
+        m = self.config.exemplar_margin
+        return data[max(0, i0 - m):min(data.shape[0], i1 + m)]
 
     def _explained(self, occ: tuple[int, int]) -> bool:
         """Whether a stretch of the stream already belongs to a concept of LM or SM."""
@@ -336,6 +343,10 @@ class ConceptLearner:
         if fresh:  # Algorithm 2, lines 20-21
             for motif, partner in fresh:
                 concept = motif_to_concept(motif, window, partner, id=self._next_id, born=t)
+                concept.add_exemplar(self._context(window.data, motif.i0, motif.i1),
+                                     c.exemplars)
+                concept.add_exemplar(self._context(partner.data, motif.j0, motif.j1),
+                                     c.exemplars)
                 self._next_id += 1
                 evicted = self._sm.add(concept)
                 self.stats["discoveries"] += 1

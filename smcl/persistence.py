@@ -3,7 +3,8 @@
 The file is a NumPy ``.npz`` archive read with ``allow_pickle=False`` (so loading never runs
 code): one JSON header (``__smcl__``) naming the format, its version, the learner configuration
 the concepts were learned under and every concept's scalar fields, plus one array per concept
-array field. Writes are atomic: the archive is written to a temporary file in the same folder,
+array field (a field that is a list of arrays, such as ``exemplars``, one array per item, named
+``name.0``, ``name.1``, ...). Version 2 added such lists; version 1 files load as before. Writes are atomic: the archive is written to a temporary file in the same folder,
 flushed to disk, then renamed over the target, so a crash mid-write leaves the old file whole.
 
 A file that is corrupt, truncated, of another format, or of a newer version than this code
@@ -26,7 +27,7 @@ import numpy as np
 from smcl.errors import SmclError
 
 FORMAT = "smcl-concepts"
-VERSION = 1
+VERSION = 2
 _HEADER = "__smcl__"
 
 
@@ -41,6 +42,9 @@ def _split(concept) -> tuple[dict, dict[str, np.ndarray]]:
         value = getattr(concept, f.name)
         if isinstance(value, np.ndarray):
             arrays[f.name] = value
+        elif isinstance(value, list) and value and all(isinstance(v, np.ndarray) for v in value):
+            scalars[f.name] = {"arrays": len(value)}
+            arrays.update({f"{f.name}.{j}": v for j, v in enumerate(value)})
         elif isinstance(value, (list, tuple)):
             # sequences keep their type, and so do their items (occurrences are (start, stop))
             scalars[f.name] = {"seq": type(value).__name__,
@@ -66,7 +70,12 @@ def _unitem(v):
 
 
 def _join(scalars: dict, arrays: dict[str, np.ndarray]) -> dict:
-    fields = {name: _unitem(value) for name, value in scalars.items()}
+    fields = {}
+    for name, value in scalars.items():
+        if isinstance(value, dict) and set(value) == {"arrays"}:
+            fields[name] = [arrays.pop(f"{name}.{j}") for j in range(int(value["arrays"]))]
+        else:
+            fields[name] = _unitem(value)
     fields.update(arrays)
     return fields
 

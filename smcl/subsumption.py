@@ -69,7 +69,7 @@ def merge_subsumed(concepts: Sequence, *, n_dims: int, level: float = 0.05,
     -------
     concepts : list of Concept
         Copies of the concepts that are not part of another, in the original order; a container's
-        ``occurrences`` include those of the parts it absorbed.
+        ``occurrences`` (and ``exemplars``) include those of the parts it absorbed.
     merged : dict
         ``{absorbed id: container id}`` (after following chains to the outermost container).
     """
@@ -86,4 +86,5 @@ def merge_subsumed(concepts: Sequence, *, n_dims: int, level: float = 0.05,
         if c.id in merged:
             container = kept[merged[c.id]]
             container.occurrences = sorted(set(container.occurrences) | set(c.occurrences))
+            container.exemplars = [*container.exemplars, *copy.deepcopy(c.exemplars)]
     return [kept[c.id] for c in concepts if c.id in kept], merged

@@ -1,0 +1,156 @@
+"""Exemplars: a concept's instances kept as the robot lived them, and recognising with them."""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from smcl import ConceptLearner, ConfigError, InputError, LearnerConfig
+from smcl.concept import Concept
+from smcl.concept_behavior import ConceptBehavior, ConceptBehaviorConfig, _ExemplarBank
+from smcl.datasets.motifs import planted_motifs
+from smcl.persistence import load_concepts, save_concepts
+
+N_S, N_M = 3, 2
+
+
+def concept(cid=0, length=30):
+    rng = np.random.default_rng(cid)
+    return Concept(id=cid, center=rng.random((length, 2)), dims=(0, 3), mu=0.1, sigma=0.01, n=2)
+
+
+def test_add_exemplar_keeps_the_newest_and_copies():
+    c = concept()
+    segs = [np.full((5 + i, 5), float(i)) for i in range(6)]
+    for s in segs:
+        c.add_exemplar(s, limit=4)
+    assert [e[0, 0] for e in c.exemplars] == [2.0, 3.0, 4.0, 5.0]
+    segs[5][:] = -1.0  # the concept holds its own copy
+    assert c.exemplars[-1][0, 0] == 5.0
+    c.add_exemplar(np.ones((3, 5)), limit=0)  # 0 keeps none: nothing changes
+    assert len(c.exemplars) == 4
+
+
+@pytest.mark.parametrize("bad", [np.zeros(5), np.zeros((0, 5)), np.full((3, 5), np.nan)])
+def test_a_bad_exemplar_is_refused_and_loses_nothing(bad):
+    c = concept()
+    c.add_exemplar(np.ones((4, 5)), limit=3)
+    with pytest.raises(InputError, match="exemplar"):
+        c.add_exemplar(bad, limit=3)
+    assert len(c.exemplars) == 1 and np.all(c.exemplars[0] == 1.0)
+
+
+@pytest.fixture(scope="module")
+def learned():
+    stream = planted_motifs(l_min=40, n_occurrences=8, seed=1)
+    learner = ConceptLearner(LearnerConfig(n_sensors=8, n_motors=2, l_min=40, exemplars=5,
+                                           exemplar_margin=10))
+    learner.process(stream.X)
+    return stream, learner
+
+
+def test_the_learner_keeps_each_instance_with_its_context(learned):
+    stream, learner = learned
+    concepts = [*learner.long_term, *learner.short_term]
+    assert learner.long_term, "the planted stream should give long-term concepts"
+    for c in concepts:
+        assert len(c.exemplars) == min(c.n, 5)
+        # the newest instances, in order: each is the stream around its occurrence, all dims
+        for (start, stop), e in zip(c.occurrences[-len(c.exemplars):], c.exemplars, strict=True):
+            assert e.shape[1] == stream.X.shape[1]
+            assert stop - start <= e.shape[0] <= stop - start + 20
+            hits = [a for a in range(max(0, start - 10), start + 1)
+                    if a + e.shape[0] >= stop and np.array_equal(stream.X[a:a + e.shape[0]], e)]
+            assert hits, f"concept {c.id}: exemplar is not the stream around {start, stop}"
+
+
+def test_exemplars_zero_keeps_the_papers_concept():
+    stream = planted_motifs(l_min=40, n_occurrences=4, n_types=1, seed=2)
+    learner = ConceptLearner(LearnerConfig(n_sensors=8, n_motors=2, l_min=40, exemplars=0))
+    learner.process(stream.X)
+    concepts = [*learner.long_term, *learner.short_term]
+    assert concepts and all(c.exemplars == [] for c in concepts)
+
+
+@pytest.mark.parametrize("kw", [{"exemplars": -1}, {"exemplar_margin": 2.5}])
+def test_bad_exemplar_settings_fail_at_construction(kw):
+    with pytest.raises(ConfigError, match="exemplar"):
+        LearnerConfig(**kw)
+
+
+def test_the_bank_finds_the_stretch_a_brute_force_search_finds():
+    rng = np.random.default_rng(5)
+    exemplars = [rng.random((40 + 7 * i, N_S + N_M)) for i in range(3)]
+    k = 6
+    bank = _ExemplarBank.of(exemplars, N_S, N_M, k)
+    bank.REFRESH = 25  # the incremental distances and the periodic exact ones both checked
+    readings = rng.random((120, N_S))
+    readings[40:60] = exemplars[1][10:30, :N_S]  # an exact stretch: found with distance 0
+    for t, x in enumerate(readings):
+        bank.push(x)
+        found = bank.nearest()
+        if t < k - 1:
+            assert found is None
+            continue
+        recent = readings[t - k + 1:t + 1]
+        best = (np.inf, None)
+        for j, e in enumerate(exemplars):
+            for o in range(e.shape[0] - k):  # stretches followed by a sample to replay
+                d = np.sum((recent - e[o:o + k, :N_S]) ** 2) / k
+                best = min(best, (d, (j, o)), key=lambda b: b[0])
+        row, d = found
+        j, o = best[1]
+        assert d == pytest.approx(best[0], rel=1e-9, abs=1e-12)
+        assert bank.position[row] == o + k
+        np.testing.assert_array_equal(bank.command[row], exemplars[j][o + k, N_S:])
+        if t == 59:
+            assert (j, o) == (1, 24) and d < 1e-12
+
+
+def test_a_behavior_recognises_an_instance_its_mean_does_not_resemble():
+    t = np.arange(120)
+    # two instances of one concept met at different distances: their mean is neither
+    near = np.stack([0.8 * np.abs(np.sin(t / 9.0)), 0.1 * np.ones(120), np.zeros(120),
+                     0.2 + t / 300, 1 - t / 300], axis=1)
+    far = near.copy()
+    far[:, 0] *= 0.3
+    c = Concept(id=4, center=0.5 * (near + far)[:, [0, 3, 4]], dims=(0, 3, 4), mu=0.1,
+                sigma=0.01, n=2, exemplars=[near, far])
+    ex = ConceptBehavior(c, N_S, N_M)  # default: exemplars
+    mean = ConceptBehavior(c, N_S, N_M, ConceptBehaviorConfig(model="center"))
+    for v in far[30:80, :N_S]:
+        ex.step(v, 0.0)
+        mean.step(v, 0.0)
+    assert ex.activation == pytest.approx(0.5)  # the far instance predicts itself exactly
+    assert mean.activation < ex.activation - 0.005
+    np.testing.assert_array_equal(ex.command, far[80, N_S:])  # and drives as it drove then
+    for _ in range(25):  # silence idles it
+        ex.step(np.zeros(N_S), 0.0)
+    assert ex.activation == 0.0 and ex.replay_step is None
+
+
+def test_without_exemplars_the_behavior_uses_the_center():
+    center = np.random.default_rng(1).random((60, 3))
+    plain = SimpleNamespace(id=1, center=center, dims=(0, 3, 4))
+    a = ConceptBehavior(plain, N_S, N_M)
+    b = ConceptBehavior(plain, N_S, N_M, ConceptBehaviorConfig(model="center"))
+    for v in center[10:40, 0]:
+        a.step(np.array([v, 0.0, 0.0]), 0.0)
+        b.step(np.array([v, 0.0, 0.0]), 0.0)
+        assert a.activation == b.activation
+    with pytest.raises(ConfigError, match="model"):
+        ConceptBehaviorConfig(model="prototype")
+
+
+def test_exemplars_survive_a_save_and_load(tmp_path, learned):
+    _, learner = learned
+    path = save_concepts(tmp_path / "lm.npz", learner.long_term, config=learner.config)
+    back, header = load_concepts(path)
+    assert header["version"] == 2
+    for a, b in zip(learner.long_term, back, strict=True):
+        assert len(a.exemplars) == len(b.exemplars) > 0
+        for x, y in zip(a.exemplars, b.exemplars, strict=True):
+            np.testing.assert_array_equal(x, y)
+    plain = [concept(7)]  # a concept without exemplars round-trips to none
+    back, _ = load_concepts(save_concepts(tmp_path / "plain.npz", plain))
+    assert back[0].exemplars == []
