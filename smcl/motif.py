@@ -267,47 +267,87 @@ def _pair_motifs(new, w, n_sensors, l_min, l_max, w_hat, zeta, extension, combin
                  metric, lag_tol, seed_span=None, complete_motor=False,
                  scale_quantile=1.0) -> list[Motif]:
     dims = np.flatnonzero(~new.constant & ~w.constant)
+    # nothing may seed a dimension flat in either window, and the AND needs both sides to move
+    dims = dims[(~new.flat[dims]).any(axis=1) & (~w.flat[dims]).any(axis=1)]
     shift = new.start - w.start  # stream(w_new[i]) - stream(w[j]) = shift + i - j
     wanted = None  # the rows whose minima seed (the others only give d_n)
     if seed_span is not None:
         wanted = np.zeros(new.flat.shape[1], dtype=bool)
         wanted[max(0, seed_span[0]) : max(0, seed_span[1])] = True
+    thresholds = _Thresholds(new, w, w_hat, l_min, zeta, metric, scale_quantile, wanted,
+                             max_seeds > 1)
+    # A dimension with no row that may seed gives no one-dimensional motif: its threshold is
+    # only wanted if the AND below asks for it (most pairs find no motif at all).
+    seeding = dims if wanted is None else dims[(wanted & ~new.flat[dims]).any(axis=1)]
+    thresholds.prepare(seeding)
     dim_motifs = []
-    thresholds = {}
-    if scale_quantile < 1.0:  # d_x of the dimensions that can hold a pair
-        pairs = dims[(~new.flat[dims]).any(axis=1) & (~w.flat[dims]).any(axis=1)]
-        scales = {} if pairs.size == 0 else dict(zip(
-            pairs.tolist(), window_quantiles(new, w, pairs, w_hat, scale_quantile),
-            strict=True))
-    for k in dims:
-        a = new.data[:, k]
-        b = w.data[:, k]
-        ok_a, ok_b = ~new.flat[k], ~w.flat[k]
-        if not ok_a.any() or not ok_b.any():
-            continue  # nothing may seed here, and the AND needs both sides to move
-        d_rows, best_j, d_min, d_max = motif_extrema(
-            a, ok_a, _columns(w, int(k), w_hat, l_min, scale_quantile >= 1.0), start=new.start,
-            wanted=wanted, all_wanted=max_seeds > 1, mean=new.sub_mean[k], std=new.sub_std[k])
-        if not np.isfinite(d_min):
+    for k in seeding.tolist():
+        found = thresholds.kernel(k)
+        if found is None:
             continue
-        if scale_quantile < 1.0:
-            d_max = max(scales[int(k)], d_min)
-        threshold = _threshold(d_min, d_max, zeta, metric)  # line 12
-        thresholds[int(k)] = threshold
+        d_rows, best_j, threshold = found
         if seed_span is not None:
             d_rows = d_rows.copy()
             d_rows[: max(0, seed_span[0])] = np.inf
             d_rows[max(0, seed_span[1]) :] = np.inf
-        dm = _dim_motif(int(k), a, b, d_rows, best_j, new.flat[k], w.flat[k], w_hat, threshold,
-                        l_min, l_max, shift, extension, max_seeds)
+        dm = _dim_motif(k, new.data[:, k], w.data[:, k], d_rows, best_j, new.flat[k], w.flat[k],
+                        w_hat, threshold, l_min, l_max, shift, extension, max_seeds)
         if dm is not None:
             dim_motifs.append(dm)
     if combine == "intersect":
         groups = _intersect(dim_motifs, l_min, lag_tol)
     else:
-        groups = _verify(dim_motifs, new, w, thresholds, w_hat)
+        groups = _verify(dim_motifs, new, w, dims.tolist(), thresholds.get, w_hat)
     return [m for m in (_motif(g, new, w, n_sensors, l_min, shift, complete_motor)
                         for g in groups) if m]
+
+
+class _Thresholds:
+    """Each dimension's all-pairs extrema and threshold (lines 6-12) for one window pair, made
+    when first asked for.
+
+    `kernel(k)` runs `motif_extrema` for dimension k (and ``d_x`` from the lattice when
+    `scale_quantile` < 1) and returns its rows, their columns and the threshold of line 12, or
+    None when no pair is allowed; `get(k)` the threshold alone. The kernel is exact, so when a
+    dimension is computed, or whether it is at all, changes no number.
+    """
+
+    def __init__(self, new, w, w_hat, l_min, zeta, metric, scale_quantile, wanted, all_wanted):
+        self.new, self.w, self.m, self.l_min = new, w, w_hat, l_min
+        self.zeta, self.metric, self.q = zeta, metric, scale_quantile
+        self.wanted, self.all_wanted = wanted, all_wanted
+        self._done: dict[int, tuple | None] = {}
+        self._scales: dict[int, float] = {}
+
+    def prepare(self, dims: np.ndarray) -> None:
+        """``d_x`` of these dimensions, in one pass."""
+        todo = np.array([k for k in dims.tolist() if k not in self._scales], dtype=np.intp)
+        if self.q < 1.0 and todo.size:
+            got = window_quantiles(self.new, self.w, todo, self.m, self.q)
+            self._scales.update(zip(todo.tolist(), got.tolist(), strict=True))
+
+    def kernel(self, k: int) -> tuple | None:
+        if k not in self._done:
+            self._done[k] = self._compute(k)
+        return self._done[k]
+
+    def get(self, k: int) -> float | None:
+        found = self.kernel(k)
+        return None if found is None else found[2]
+
+    def _compute(self, k: int) -> tuple | None:
+        new, w = self.new, self.w
+        d_rows, best_j, d_min, d_max = motif_extrema(
+            new.data[:, k], ~new.flat[k],
+            _columns(w, k, self.m, self.l_min, self.q >= 1.0), start=new.start,
+            wanted=self.wanted, all_wanted=self.all_wanted, mean=new.sub_mean[k],
+            std=new.sub_std[k])
+        if not np.isfinite(d_min):
+            return None
+        if self.q < 1.0:
+            self.prepare(np.array([k]))
+            d_max = max(self._scales[k], d_min)
+        return d_rows, best_j, _threshold(d_min, d_max, self.zeta, self.metric)  # line 12
 
 
 #: pairs per side of the lattice `pair_quantile` estimates a quantile on
@@ -642,11 +682,13 @@ def _intersect(dim_motifs, l_min, lag_tol) -> list[tuple[list[int], int, int, in
     return groups
 
 
-def _verify(dim_motifs, new, w, thresholds, m) -> list[tuple[list[int], int, int, int]]:
+def _verify(dim_motifs, new, w, dims, threshold_of, m) -> list[tuple[list[int], int, int, int]]:
     """AND by verification: each anchor's time frame gathers every dimension that agrees there.
 
     Anchors are taken longest first; an anchor whose frame overlaps an earlier frame by a quarter
     of its length or more is the same motif seen from another dimension and starts no new one.
+    ``threshold_of(k)`` is dimension k's threshold (None when it has no allowed pair), asked for
+    only when k moves in both windows over the frame.
     """
     anchors = sorted(dim_motifs, key=lambda dm: (-dm.length, dm.dim))
     groups: list[tuple[list[int], int, int, int]] = []
@@ -655,14 +697,14 @@ def _verify(dim_motifs, new, w, thresholds, m) -> list[tuple[list[int], int, int
         if any(min(hi, g_hi) - max(lo, g_lo) >= 0.25 * (hi - lo) for _, g_lo, g_hi, _ in groups):
             continue
         members = [anchor.dim]
-        for k, threshold in thresholds.items():
-            if k != anchor.dim and _agrees(new, w, k, lo, hi, lag, m, threshold):
+        for k in dims:
+            if k != anchor.dim and _agrees(new, w, k, lo, hi, lag, m, threshold_of):
                 members.append(k)
         groups.append((sorted(members), lo, hi, lag))
     return groups
 
 
-def _agrees(new, w, k, lo, hi, lag, m, threshold) -> bool:
+def _agrees(new, w, k, lo, hi, lag, m, threshold_of) -> bool:
     """Dimension k over ``w_new[lo:hi]`` / ``w[lo+lag:hi+lag]``: non-trivial and similar.
 
     Each side must move (be non-flat) over at least a quarter of the frame: silence agreeing with
@@ -674,6 +716,9 @@ def _agrees(new, w, k, lo, hi, lag, m, threshold) -> bool:
     moving_new = 1.0 - new.flat[k, lo : hi - m + 1].mean()
     moving_w = 1.0 - w.flat[k, lo + lag : hi + lag - m + 1].mean()
     if min(moving_new, moving_w) < _MIN_MOVING:
+        return False
+    threshold = threshold_of(k)
+    if threshold is None:
         return False
     diff = new.data[lo:hi, k] - w.data[lo + lag : hi + lag, k]
     return bool(np.mean(diff * diff) < threshold)
