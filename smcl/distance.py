@@ -45,8 +45,6 @@ __all__ = [
 # Rows of the distance matrix computed at a time: a (256 x 2377) float32 block is 2.4 MB and
 # stays in cache while it is reduced (never materialise the whole matrix).
 _BLOCK_ROWS = 256
-# Fresh wanted rows scanned before the others are pruned (`_MotifKernel.prune_wanted`), at least.
-_FIRST_WANTED = 32
 _U32 = float(np.finfo(np.float32).eps) / 2  # unit roundoffs
 _U64 = float(np.finfo(np.float64).eps) / 2
 
@@ -539,11 +537,8 @@ def motif_extrema(
             if np.count_nonzero(known.known[rows]) < rows.size // 2:
                 low, low_row = min((low, low_row), kernel.guess(rows))
             rest = rows[~known.known[rows] & ~is_wanted[rows]]
-            fresh = want[~known.known[want]]
-            if not all_wanted and fresh.size > _FIRST_WANTED:
-                fresh, want = kernel.prune_wanted(want, fresh)
-                low, low_row = min((low, low_row), kernel.smallest(rows))
-            todo = np.union1d(fresh, kernel.could_hold(rest, low) if low > 0.0 else rest[:0])
+            todo = np.union1d(want[~known.known[want]],
+                              kernel.could_hold(rest, low) if low > 0.0 else rest[:0])
         kernel.scan(todo)
         low, low_row = min((low, low_row), kernel.settle(want, rows, all_wanted))
         if c.want_max:
@@ -694,12 +689,9 @@ class _MotifKernel:
         self.resolve_max(rows[(k_.hi_up[rows] >= high) & ~k_.hi_exact[rows]])
         return float(k_.hi_up[rows[k_.hi_exact[rows]]].max(initial=high))
 
-    def guess(self, rows: np.ndarray, every: int = 4) -> tuple[float, int]:
-        """Return the smallest exact distance of the rows to the columns of the closest means.
-
-        Every `every`-th row only (by default a quarter: neighbours have close means).
-        """
-        c, rows = self.c, rows[::every]
+    def guess(self, rows: np.ndarray) -> tuple[float, int]:
+        """Return the smallest exact distance of the rows to the columns of the closest means."""
+        c, rows = self.c, rows[::4]  # a quarter of the rows: neighbours have close means
         pos = np.searchsorted(c.mean_sorted, self.side.mean[rows])
         i = np.tile(rows, 2)
         j = c.by_mean[np.clip(np.concatenate([pos - 1, pos]), 0, c.cols.size - 1)]
@@ -717,46 +709,11 @@ class _MotifKernel:
         """Return the rows whose means and deviations allow a distance of `low` or less."""
         if rows.size == 0:
             return rows
-        return rows[self.lower_bound(rows) <= low]
-
-    def lower_bound(self, rows: np.ndarray) -> np.ndarray:
-        """A lower bound on each row's smallest distance, from the moments alone.
-
-        ``d(i, j) >= (mu_i - mu_j)^2 + (s_i - s_j)^2 >= max(|mu_i - mu_j|, |s_i - s_j|)^2``,
-        each gap taken to the nearest column and widened by the moments' rounding.
-        """
         c, side = self.c, self.side
         err = c.moment_err + side.moment_err
         gap_mu = np.maximum(_gap(side.mean[rows], c.mean_sorted) - err, 0.0)
         gap_s = np.maximum(_gap(side.std[rows], c.std_sorted) - err, 0.0)
-        return np.maximum(gap_mu, gap_s) ** 2 * (1 - 1e-9)
-
-    def prune_wanted(self, want: np.ndarray, fresh: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Scan the fresh wanted rows most likely to hold the smallest wanted minimum; drop the
-        fresh ones that cannot hold it.
-
-        One seed is tried, so of the wanted rows only those at the smallest minimum count. An
-        upper bound on it comes from the known wanted rows, exact pairs of close means and a
-        first scan of the quarter of the fresh rows with the smallest lower bounds; a fresh row
-        whose lower bound (`lower_bound`) lies above it can hold neither that minimum nor ``d_n``
-        (which is at most it), and is left out of the scan and of the wanted rows.
-
-        Returns the fresh rows still to scan and the wanted rows that remain.
-        """
-        k_ = self.known
-        have = want[k_.known[want]]
-        best = float(k_.lo_up[have].min()) if have.size else np.inf
-        best = min(best, self.guess(fresh, every=1)[0])
-        bound = self.lower_bound(fresh)
-        order = np.argsort(bound, kind="stable")
-        n_first = max(_FIRST_WANTED, fresh.size // 4)
-        first = np.sort(fresh[order[:n_first]])
-        self.scan(first)
-        best = min(best, float(k_.lo_up[first].min()))
-        later = order[n_first:]
-        later = np.sort(fresh[later[bound[later] <= best]])
-        kept = np.union1d(have, np.union1d(first, later))
-        return later, kept
+        return rows[np.maximum(gap_mu, gap_s) ** 2 * (1 - 1e-9) <= low]
 
     # -------------------------------------------------------------- float32 pass
     def scan(self, rows: np.ndarray) -> None:
