@@ -705,7 +705,8 @@ class ChangeDetector:
         c = self.config
         self._recent[self._n_scored % c.change_window] = scores
         self._n_scored += 1
-        agg = self._recent[: min(self._n_scored, c.change_window)].mean(axis=0)
+        n = min(self._n_scored, c.change_window)
+        agg = np.add.reduce(self._recent[:n], axis=0) / n  # .mean(axis=0), without its wrapper
         self.last_scores, self.last_aggregate, self.last_scored_t = scores, agg, t
         above = agg > c.change_threshold
         # a disarmed dimension re-arms once it is quiet and below the threshold

@@ -675,11 +675,16 @@ class _MotifKernel:
         k_ = self.known
         if not all_wanted and want.size:
             want = want[k_.lo_low[want] <= k_.lo_up[want].min()]
-        low, _ = self.smallest(rows)
         have = rows[k_.known[rows]]
-        near = have[k_.lo_low[have] <= low] if low > 0.0 else have[:0]  # nothing is below 0
-        todo = np.union1d(want, near)
-        self.resolve_min(todo[~k_.lo_exact[todo]])
+        todo = np.zeros(k_.known.size, dtype=bool)
+        todo[want] = True
+        if have.size:
+            low = float(k_.lo_up[have].min())
+            if low > 0.0:  # nothing is below 0
+                todo[have[k_.lo_low[have] <= low]] = True
+        todo &= ~k_.lo_exact
+        if todo.any():
+            self.resolve_min(np.flatnonzero(todo))
         return self.smallest(rows)
 
     def settle_largest(self, rows: np.ndarray) -> float:
@@ -770,15 +775,16 @@ class _MotifKernel:
             g = self._products64(r)
             if self.band is not None:
                 _fill_band_at(g, r, cols, self.band, -np.inf)
-            at = np.arange(r.size)
             top = g.argmax(axis=1)
-            floor = g[at, top] - self._err(r, top, _U64) - self._err_row(r, _U64)
+            floor = g[np.arange(r.size), top] - self._err(r, top, _U64) - self._err_row(r, _U64)
             k, j = np.nonzero(g >= floor[:, None])
             vals = self.exact(r[k], cols[j])
             order = np.lexsort((j, vals, k))  # per row: the smallest distance, then column
-            first = order[np.flatnonzero(np.diff(k[order], prepend=-1))]
-            k_.lo_low[r[k[first]]] = k_.lo_up[r[k[first]]] = vals[first]
-            k_.lo_j[r[k[first]]] = cols[j[first]]
+            ks = k[order]
+            first = order[np.concatenate(([True], ks[1:] != ks[:-1]))]  # each row's first
+            rows_first = r[k[first]]
+            k_.lo_low[rows_first] = k_.lo_up[rows_first] = vals[first]
+            k_.lo_j[rows_first] = cols[j[first]]
             k_.lo_exact[r] = True
 
     def resolve_max(self, rows: np.ndarray) -> None:
