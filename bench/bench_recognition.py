@@ -4,7 +4,9 @@ A diagnostic, not the learner: it takes a 10-minute session's stream, cuts two e
 type of thing (by the ground truth, which the learner never sees) into "concepts" over all ten
 dimensions, and runs evaluation sessions with them as behaviors. Recognition accuracy then
 measures only how well the concept-behavior machinery (trigger, activation, its settings)
-recognises, with concepts as good as single instances can be. Each setting is run on the same
+recognises, with concepts as good as single instances can be. Each stand-in is one instance, so
+it has no exemplars and is tracked on its center (``model="center"``); exemplars are measured on
+learned concepts by ``python -m bench recognition_learned``. Each setting is run on the same
 evaluation seeds in the same run.
 
 ``python -m bench recognition``; ``SMCL_BENCH_SEEDS=11,12,13`` picks the evaluation seeds.
@@ -29,9 +31,9 @@ SETTINGS = {
     "start_match, horizon=40": ConceptBehaviorConfig(trigger="start_match", horizon=40),
     "start_match, h=40, sensorimotor": ConceptBehaviorConfig(trigger="start_match", horizon=40,
                                                              compare="sensorimotor"),
-    "track 20 (default)": ConceptBehaviorConfig(),
-    "track 40": ConceptBehaviorConfig(track_length=40),
-    "track 20, horizon=40": ConceptBehaviorConfig(horizon=40),
+    "track 20": ConceptBehaviorConfig(model="center"),
+    "track 40": ConceptBehaviorConfig(model="center", track_length=40),
+    "track 20, horizon=40": ConceptBehaviorConfig(model="center", horizon=40),
 }
 
 

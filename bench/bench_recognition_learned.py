@@ -38,10 +38,11 @@ LEARNERS = {
 }
 BEHAVIORS = {
     "start_match, horizon=40": ConceptBehaviorConfig(trigger="start_match", horizon=40),
-    "track 10": ConceptBehaviorConfig(track_length=10),
-    "track 20 (default)": ConceptBehaviorConfig(),
-    "track 40": ConceptBehaviorConfig(track_length=40),
-    "track 20, horizon=20": ConceptBehaviorConfig(horizon=20),
+    "track 20, center": ConceptBehaviorConfig(model="center"),
+    "track 20, center, h=20": ConceptBehaviorConfig(model="center", horizon=20),
+    "track 10, exemplars": ConceptBehaviorConfig(track_length=10),
+    "track 20, exemplars (default)": ConceptBehaviorConfig(),
+    "track 40, exemplars": ConceptBehaviorConfig(track_length=40),
 }
 
 
@@ -96,7 +97,7 @@ def main() -> None:
                 accs.append(tally.accuracy or 0.0)
             mean = float(np.mean(accs))
             base = mean if base is None else base
-            print(f"    {lname:<34} {bname:<24} "
+            print(f"    {lname:<34} {bname:<30} "
                   f"{' '.join(f'{100 * a:5.1f}%' for a in accs)}   mean {100 * mean:5.1f}%"
                   f"   vs first row {mean / base:5.2f}x", flush=True)
     print(f"  ({time.perf_counter() - t0:.0f} s)")

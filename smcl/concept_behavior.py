@@ -370,12 +370,12 @@ class ConceptBehavior(Behavior):
 
 
 class _ExemplarBank:
-    """Every ``k``-long stretch of a concept's exemplars, compared with the robot's last ``k``
-    sensor readings at every step, incrementally.
+    """Every ``k``-long stretch of a concept's exemplars, against the last ``k`` readings.
 
     The exemplars' sensor columns are laid end to end in one series ``E``. Each step `push`
-    computes the point distances ``P_t[j] = |x_t - E[j]|^2`` (summed over all sensors) and updates
-    the distance of every stretch, ``D_t[o] = sum_i P_(t-k+1+i)[o+i]``, by the sliding identity
+    computes the point distances ``P_t[j] = |x_t - E[j]|^2`` (summed over all sensors) and
+    updates the distance of every stretch, ``D_t[o] = sum_i P_(t-k+1+i)[o+i]``, incrementally by
+    the sliding identity
 
         D_t[o] = D_(t-1)[o-1] + P_t[o+k-1] - P_(t-k)[o-1],
 
@@ -408,7 +408,7 @@ class _ExemplarBank:
 
     @classmethod
     def of(cls, exemplars, n_sensors: int, n_motors: int, k: int) -> _ExemplarBank | None:
-        """Build the bank of `exemplars` ((L_i, n_sensors + n_motors) arrays), or None if none fits."""
+        """Build the bank of `exemplars` ((L_i, n_sensors + n_motors) arrays); None if none fits."""
         usable = [np.asarray(e, dtype=float) for e in exemplars]
         usable = [e for e in usable if e.ndim == 2 and e.shape[1] == n_sensors + n_motors
                   and e.shape[0] > k]
@@ -460,8 +460,7 @@ class _ExemplarBank:
         return np.sum([q[i:i + self._n] for i, q in enumerate(recent)], axis=0)
 
     def nearest(self) -> tuple[int, float] | None:
-        """Return the stretch nearest the last ``k`` readings pushed and its distance, or None
-        before ``k`` readings.
+        """Return the stretch nearest the last ``k`` readings and its distance (None before k).
 
         The distance is the mean over the ``k`` samples of the squared distance summed over all
         sensors.

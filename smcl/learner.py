@@ -317,7 +317,7 @@ class ConceptLearner:
         )
 
     def _context(self, data: np.ndarray, i0: int, i1: int) -> np.ndarray:
-        """An instance ``data[i0:i1]`` with ``exemplar_margin`` samples each side, within `data`."""
+        """Return ``data[i0:i1]`` with ``exemplar_margin`` samples each side, within `data`."""
         m = self.config.exemplar_margin
         return data[max(0, i0 - m):min(data.shape[0], i1 + m)]
 

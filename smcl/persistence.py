@@ -4,8 +4,9 @@ The file is a NumPy ``.npz`` archive read with ``allow_pickle=False`` (so loadin
 code): one JSON header (``__smcl__``) naming the format, its version, the learner configuration
 the concepts were learned under and every concept's scalar fields, plus one array per concept
 array field (a field that is a list of arrays, such as ``exemplars``, one array per item, named
-``name.0``, ``name.1``, ...). Version 2 added such lists; version 1 files load as before. Writes are atomic: the archive is written to a temporary file in the same folder,
-flushed to disk, then renamed over the target, so a crash mid-write leaves the old file whole.
+``name.0``, ``name.1``, ...). Version 2 added such lists; version 1 files load as before.
+Writes are atomic: the archive is written to a temporary file in the same folder, flushed to
+disk, then renamed over the target, so a crash mid-write leaves the old file whole.
 
 A file that is corrupt, truncated, of another format, or of a newer version than this code
 reads raises `MemoryFileError` naming the problem; nothing is overwritten by a failed load.
