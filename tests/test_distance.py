@@ -332,8 +332,8 @@ def test_a_window_of_w_remembers_rows_across_later_windows():
 
 @pytest.mark.parametrize("kind", ["near_ties", "walk", "noise"])
 def test_motif_kernel_one_seed_from_a_wide_span_against_the_naive_twin(kind):
-    """One seed wanted from a wide span (the fresh rows are pruned by their moments once a first
-    quarter is scanned): d_n, the smallest wanted minimum and its pair as the naive twin's."""
+    """One seed wanted from a wide span: d_n, the smallest wanted minimum, the rows holding it
+    and their pairs as the naive twin's."""
     from smcl.distance import MotifColumns, motif_extrema
 
     rng = np.random.default_rng(11)
