@@ -12,9 +12,12 @@ Prints, in one run:
    wall seconds, the real-time factor at 20 Hz against the 100x target, change points and CMD
    calls, the time split (detector / matching / CMD / rest), and, in the same run, the learner's
    old hot paths (`_old_paths`: the float32 CMD kernel of every row against every column, its
-   band a lag mask, ``d_x`` one dimension at a time, the scipy t-test wrapper, one FFT pair per
-   stretch) as the baseline, with OpenBLAS's default threads (as it ran) and on one thread, and
-   how the results differ.
+   band a lag mask, ``d_x`` one dimension at a time on every lattice pair, the scipy t-test
+   wrapper, one FFT pair per stretch) as the baseline, with OpenBLAS's default threads (as it
+   ran) and on one thread, and how the results differ. The old paths run inside today's CMD
+   (`smcl.motif._pair_motifs`), which computes a dimension with no row that may seed only when
+   the AND asks for its threshold: that saving is in both columns, so the ratio is the hot
+   paths' alone.
 
 Environment: ``BENCH_LEARNER_SAMPLES`` shortens the stream of part 3 (default 100000);
 ``BENCH_LEARNER_STREAM=FILE.npz`` runs part 4 on a recorded stream (key ``X``) instead;
