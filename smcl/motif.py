@@ -554,21 +554,16 @@ def extend_seed(a, b, i, j, m, threshold, *, l_max, shift=None, rule="frontier",
     e_left = (a[i - n_left : i][::-1] - b[j - n_left : j][::-1]) ** 2
     e_right = (a[i + m : i + m + n_right] - b[j + m : j + m + n_right]) ** 2
     if rule in ("frontier", "frontier_gap"):
-        # the cost of step q on a side: the mean of the m-long subsequence it completes
-        left = _frontier(np.concatenate([(seed * seed)[::-1], e_left]), m, n_left)
-        right = _frontier(np.concatenate([(seed * seed), e_right]), m, n_right)
-        if flat_a is not None and flat_b is not None:
-            # silence matching silence is trivial: it may not bridge more than m samples
-            steps_l = np.arange(1, n_left + 1)
-            steps_r = np.arange(1, n_right + 1)
-            left[_long_runs(flat_a[i - steps_l] & flat_b[j - steps_l], m)] = np.inf
-            right[_long_runs(flat_a[i + steps_r] & flat_b[j + steps_r], m)] = np.inf
-        if rule == "frontier_gap":
-            nl = _before_long_disagreement(left, threshold, m)
-            nr = _before_long_disagreement(right, threshold, m)
-        else:
-            nl = _first_at_or_above(left, threshold)
-            nr = _first_at_or_above(right, threshold)
+        sq = seed * seed
+        flats = flat_a is not None and flat_b is not None
+        nl, left = _frontier_steps(
+            sq[::-1], a[i - n_left : i][::-1], b[j - n_left : j][::-1],
+            flat_a[i - n_left : i][::-1] if flats else None,
+            flat_b[j - n_left : j][::-1] if flats else None, m, threshold, rule)
+        nr, right = _frontier_steps(
+            sq, a[i + m : i + m + n_right], b[j + m : j + m + n_right],
+            flat_a[i + 1 : i + 1 + n_right] if flats else None,
+            flat_b[j + 1 : j + 1 + n_right] if flats else None, m, threshold, rule)
         if m + nl + nr <= cap:
             return i - nl, i + m + nr, j - nl, j + m + nr
         li, ri = _greedy(left[:nl].tolist(), right[:nr].tolist(), cap - m)
@@ -599,6 +594,39 @@ def extend_seed(a, b, i, j, m, threshold, *, l_max, shift=None, rule="frontier",
     return i - li, i + m + ri, j - li, j + m + ri
 
 
+# Steps of an extension side computed at first: most extensions stop within a few dozen steps,
+# and the rules are causal (a step's cost and stop depend on the steps before it only).
+_FIRST_STEPS = 64
+
+
+def _frontier_steps(sq, xa, xb, flat_x, flat_y, m, threshold, rule):
+    """Return the steps a frontier rule takes on one side, and the costs computed so far.
+
+    `sq` is the seed's point-wise distance in the side's order (outwards last), `xa` and `xb`
+    the samples outwards from the seed in either window, `flat_x` and `flat_y` the flat flags of
+    the subsequences each step starts (or None). The cost of step q is the mean of the m-long
+    subsequence it completes; more than m consecutive steps flat in both are infinite (silence
+    may not bridge two patterns). Costs are computed for the first `_FIRST_STEPS`, then four
+    times as many, until the rule stops: the same numbers as over the whole side (cumulative
+    sums and runs are prefixes of the whole side's).
+    """
+    n = xa.shape[0]
+    k = min(n, _FIRST_STEPS)
+    while True:
+        e = (xa[:k] - xb[:k]) ** 2
+        cost = _frontier(np.concatenate([sq, e]), m, k)
+        if flat_x is not None:
+            cost[_long_runs(flat_x[:k] & flat_y[:k], m)] = np.inf
+        if rule == "frontier_gap":
+            steps = _before_long_disagreement(cost, threshold, m, complete=k == n)
+        else:
+            above = np.flatnonzero(cost >= threshold)
+            steps = int(above[0]) if above.size else (k if k == n else None)
+        if steps is not None:
+            return steps, cost
+        k = min(n, 4 * k)
+
+
 def _frontier(e: np.ndarray, m: int, n: int) -> np.ndarray:
     """Means of the m-long runs of `e` ending at m, m+1, ..., m+n-1 (the subsequences completed)."""
     csum = np.concatenate([[0.0], np.cumsum(e)])
@@ -613,22 +641,21 @@ def _long_runs(trivial: np.ndarray, m: int) -> np.ndarray:
     return (idx - last_false) > m
 
 
-def _before_long_disagreement(x: np.ndarray, threshold: float, m: int) -> int:
+def _before_long_disagreement(x: np.ndarray, threshold: float, m: int, *,
+                              complete: bool = True) -> int | None:
     """Return the steps to take: to the last below `threshold` before m + 1 in a row are not.
 
     A disagreement of at most m steps (one ŵ-long subsequence's worth) is passed through; an
-    infinite cost (silence bridging too far) stops at once.
+    infinite cost (silence bridging too far) stops at once. With ``complete=False``, `x` is a
+    prefix of the side's costs: None when it holds no stop yet.
     """
     above = x >= threshold
     stops = np.flatnonzero(_long_runs(above, m) | np.isinf(x))
+    if not stops.size and not complete:
+        return None
     n = int(stops[0]) if stops.size else int(x.shape[0])
     below = np.flatnonzero(~above[:n])
     return int(below[-1]) + 1 if below.size else 0
-
-
-def _first_at_or_above(x: np.ndarray, threshold: float) -> int:
-    above = np.flatnonzero(x >= threshold)
-    return int(above[0]) if above.size else int(x.shape[0])
 
 
 def _greedy(left: list, right: list, budget: int) -> tuple[int, int]:
