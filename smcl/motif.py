@@ -16,6 +16,7 @@ and only sensorimotor motifs become concepts (lines 20-21).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -612,6 +613,12 @@ def _frontier_steps(sq, xa, xb, flat_x, flat_y, m, threshold, rule):
     """
     n = xa.shape[0]
     k = min(n, _FIRST_STEPS)
+    short = _steps_short(sq.tolist(), xa[:k].tolist(), xb[:k].tolist(),
+                         None if flat_x is None else (flat_x[:k] & flat_y[:k]).tolist(),
+                         m, threshold, rule == "frontier_gap", k == n)
+    if short is not None:
+        return short
+    k = min(n, 4 * k)
     while True:
         e = (xa[:k] - xb[:k]) ** 2
         cost = _frontier(np.concatenate([sq, e]), m, k)
@@ -625,6 +632,43 @@ def _frontier_steps(sq, xa, xb, flat_x, flat_y, m, threshold, rule):
         if steps is not None:
             return steps, cost
         k = min(n, 4 * k)
+
+
+def _steps_short(sq, xa, xb, trivial, m, threshold, gap, complete):
+    """`_frontier_steps` over a short prefix, step by step in Python floats (the same IEEE
+    operations in the same order as the arrays': the seed's and the steps' point-wise distances
+    summed one after another, each cost a difference of two partial sums over m): no array
+    operation's overhead for the few dozen steps most extensions take. None when the prefix
+    holds no stop and is not the whole side."""
+    sums = [0.0]
+    acc = 0.0
+    for v in sq:
+        acc += v
+        sums.append(acc)
+    costs: list[float] = []
+    run_flat = run_above = 0
+    last_below = -1
+    for q in range(len(xa)):
+        d = xa[q] - xb[q]
+        acc += d * d
+        sums.append(acc)
+        cost = (sums[m + 1 + q] - sums[1 + q]) / m
+        if trivial is not None:
+            run_flat = run_flat + 1 if trivial[q] else 0
+            if run_flat > m:
+                cost = math.inf
+        costs.append(cost)
+        if cost >= threshold:
+            if not gap:
+                return q, np.array(costs)
+            run_above += 1
+            if run_above > m or cost == math.inf:
+                return last_below + 1, np.array(costs)
+        else:
+            run_above, last_below = 0, q
+    if not complete:
+        return None
+    return (last_below + 1 if gap else len(xa)), np.array(costs)
 
 
 def _frontier(e: np.ndarray, m: int, n: int) -> np.ndarray:

@@ -251,3 +251,54 @@ def test_window_quantiles_keep_the_lattice_with_the_window(stream):
         got = window_quantiles(new, w, dims, W_HAT, 0.97)
         assert got.tobytes() == pair_quantiles(new.data, w.data, dims, W_HAT, 0.97).tobytes()
     assert any(key[0] == "lattice" for key in w.tables)
+
+
+def _whole_side_steps(sq, xa, xb, flat_x, flat_y, m, threshold, rule):
+    """The frontier rules over the whole side at once (the arrays of the first version)."""
+    e = (xa - xb) ** 2
+    csum = np.concatenate([[0.0], np.cumsum(np.concatenate([sq, e]))])
+    n = xa.shape[0]
+    ends = np.arange(m + 1, m + n + 1)
+    cost = (csum[ends] - csum[ends - m]) / m
+
+    def long_runs(flags):
+        idx = np.arange(flags.shape[0])
+        return (idx - np.maximum.accumulate(np.where(flags, -1, idx))) > m
+
+    if flat_x is not None:
+        cost[long_runs(flat_x & flat_y)] = np.inf
+    above = cost >= threshold
+    if rule == "frontier":
+        first = np.flatnonzero(above)
+        return int(first[0]) if first.size else n
+    stops = np.flatnonzero(long_runs(above) | np.isinf(cost))
+    stop = int(stops[0]) if stops.size else n
+    below = np.flatnonzero(~above[:stop])
+    return int(below[-1]) + 1 if below.size else 0
+
+
+@pytest.mark.parametrize("rule", ["frontier", "frontier_gap"])
+def test_frontier_steps_are_those_of_the_whole_side(rule):
+    """Step by step over a short prefix, then in growing array chunks: the steps (and costs)
+    of the whole side's arrays, bit for bit, whether the rule stops early or late."""
+    from smcl.motif import _frontier_steps
+
+    rng = np.random.default_rng(5)
+    m = 8
+    for trial in range(400):
+        n = int(rng.integers(0, 400))
+        xa = np.cumsum(rng.standard_normal(n)) * 0.1
+        xb = xa + rng.standard_normal(n) * rng.choice([0.01, 0.1, 1.0])
+        sq = rng.random(m) * 0.01
+        flats = None
+        if trial % 2:
+            flats = (rng.random(n) < rng.choice([0.2, 0.9]), rng.random(n) < 0.9)
+        threshold = float(rng.choice([1e-3, 1e-2, 0.05, 0.5, 10.0]))
+        fx, fy = flats if flats else (None, None)
+        steps, cost = _frontier_steps(sq, xa, xb, fx, fy, m, threshold, rule)
+        assert steps == _whole_side_steps(sq, xa, xb, fx, fy, m, threshold, rule)
+        e = (xa - xb) ** 2
+        csum = np.concatenate([[0.0], np.cumsum(np.concatenate([sq, e]))])
+        whole = (csum[m + 1 : m + n + 1] - csum[1 : n + 1]) / m
+        finite = np.isfinite(cost[:steps])
+        assert cost[:steps][finite].tobytes() == whole[:steps][finite].tobytes()
