@@ -63,6 +63,8 @@ class ExperimentConfig:
         The learner is enabled in sessions 1, 1 + learn_every, ... (paper: 10).
     minutes : float
         Simulated minutes per session (not in the paper; default 10).
+    learn_minutes : float or None
+        Simulated minutes of each learning session; None (default): `minutes`, like the others.
     seed : int
         Seeds every session (session i's world and behaviors use ``session_seed(seed, i)``).
     memory : {"blocks", "lifelong"}
@@ -84,6 +86,7 @@ class ExperimentConfig:
     sessions: int = 50
     learn_every: int = 10
     minutes: float = 10.0
+    learn_minutes: float | None = None
     seed: int = 0
     memory: str = "blocks"
     merge_partials: bool = False
@@ -104,6 +107,12 @@ class ExperimentConfig:
         if not (isinstance(self.minutes, (int, float)) and math.isfinite(self.minutes)
                 and self.minutes > 0):
             raise ConfigError(f"minutes must be a positive number, got {self.minutes!r}")
+        if self.learn_minutes is not None and not (
+                isinstance(self.learn_minutes, (int, float)) and math.isfinite(self.learn_minutes)
+                and self.learn_minutes > 0):
+            raise ConfigError(
+                f"learn_minutes must be a positive number or None, got {self.learn_minutes!r}"
+            )
         if self.memory not in MEMORY_MODES:
             raise ConfigError(f"memory must be one of {MEMORY_MODES}, got {self.memory!r}")
 
@@ -236,7 +245,7 @@ def _learn(cfg: ExperimentConfig, session: int, learner: ConceptLearner | None =
         with Session(cfg.world, seed=session_seed(cfg.seed, session), learner=learner,
                      behaviors=[Avoid(), Wander()],
                      observers=[truth, *recording.observers]) as s:
-            summary = s.run(minutes=cfg.minutes)
+            summary = s.run(minutes=cfg.learn_minutes or cfg.minutes)
     finally:
         recording.close()
     return learner, truth, summary, score_long_term(learner, truth)
@@ -413,7 +422,8 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
     rec["per_block"] = {str(b): t.as_dict()["accuracy"] for b, t in sorted(per_block.items())}
     return {
         "protocol": {"sessions": cfg.sessions, "learn_every": cfg.learn_every,
-                     "minutes": cfg.minutes, "seed": cfg.seed, "memory": cfg.memory,
+                     "minutes": cfg.minutes, "learn_minutes": cfg.learn_minutes or cfg.minutes,
+                     "seed": cfg.seed, "memory": cfg.memory,
                      "merge_partials": cfg.merge_partials, "horizon": cfg.behavior.horizon,
                      "trigger": cfg.behavior.trigger, "track_length": cfg.behavior.track_length,
                      "scale_quantile": cfg.learner.scale_quantile, "model": cfg.behavior.model,
@@ -451,7 +461,10 @@ def format_table(result: dict) -> str:
     p = result["protocol"]
     lines = [
         f"smcl experiment: {p['sessions']} sessions of {p['minutes']:g} simulated minutes, "
-        f"learner in every {p['learn_every']}th (memory: {p['memory']}, trigger: {p['trigger']}, "
+        f"learner in every {p['learn_every']}th"
+        + (f" for {p['learn_minutes']:g} minutes"
+           if p.get("learn_minutes", p["minutes"]) != p["minutes"] else "")
+        + f" (memory: {p['memory']}, trigger: {p['trigger']}, "
         f"track length: {p.get('track_length')}, model: {p.get('model')}, exemplars: "
         f"{p.get('exemplars')} (margin {p.get('exemplar_margin')}), horizon: {p['horizon']}, "
         f"CMD d_x quantile: {p.get('scale_quantile')}, merge partials: {p['merge_partials']}, "
@@ -521,6 +534,8 @@ def add_arguments(parser) -> None:
                         help="the learner runs in sessions 1, 1+N, ... (paper: 10)")
     parser.add_argument("--minutes", type=float, default=d.minutes,
                         help="simulated minutes per session (not in the paper; default 10)")
+    parser.add_argument("--learn-minutes", type=float, default=None,
+                        help="simulated minutes of each learning session (default: --minutes)")
     parser.add_argument("--seed", type=int, default=d.seed, help="experiment seed")
     parser.add_argument("--memory", choices=MEMORY_MODES, default=d.memory,
                         help="fresh learner per block of sessions, or one lifelong learner")
@@ -567,7 +582,8 @@ def config_from_args(args) -> ExperimentConfig:
     behavior = ConceptBehaviorConfig(trigger=args.trigger, horizon=args.horizon or None,
                                      track_length=args.track_length, model=args.model)
     return ExperimentConfig(sessions=args.sessions, learn_every=args.learn_every,
-                            minutes=args.minutes, seed=args.seed, memory=args.memory,
+                            minutes=args.minutes, learn_minutes=args.learn_minutes,
+                            seed=args.seed, memory=args.memory,
                             merge_partials=args.merge_partials, behavior=behavior,
                             save_dir=args.save_dir,
                             learner=LearnerConfig(l_min=args.l_min, scale_quantile=args.quantile,

@@ -117,9 +117,19 @@ def test_protocol_numbers_are_validated():
         ExperimentConfig(memory="forever")
     with pytest.raises(ConfigError, match="minutes"):
         ExperimentConfig(minutes=float("inf"))
+    with pytest.raises(ConfigError, match="learn_minutes"):
+        ExperimentConfig(learn_minutes=0)
     cfg = ExperimentConfig(sessions=50, learn_every=10)
     assert cfg.learning_sessions == [1, 11, 21, 31, 41]
     assert cfg.block_of(10) == 1 and cfg.block_of(11) == 11 and cfg.block_of(50) == 41
+
+
+def test_learning_sessions_can_run_longer_than_evaluation_sessions():
+    from dataclasses import replace
+
+    learner, truth, summary, _ = experiment._learn(replace(CFG, learn_minutes=1.5), 1)
+    assert learner.t == len(truth.kinds) == 1.5 * 60 * 20
+    assert summary["sim_seconds"] == pytest.approx(90)
 
 
 def test_lifelong_memory_carries_concepts_across_learning_sessions(learned):
