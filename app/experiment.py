@@ -74,6 +74,12 @@ class ExperimentConfig:
         (``smcl.subsumption``; ours, aimed at the paper's open problem). False (default, the
         paper's): every long-term concept acts as a behavior. Measured in docs/experiment.md:
         the fold lowers how often a partial beats its full concept, and accuracy with it.
+    adapt : bool
+        Evaluation sessions run a learner too, disabled (``enabled = False``: detection and
+        matching, no discovery or promotion), over a copy of the session's concepts, so that
+        matches accommodate them and add exemplars the concept behaviors then use. False
+        (default): the concepts stay as learned. Issue #4 reads the paper's evaluation sessions
+        as the disabled learner; the paper's "only the concepts acting" as none at all.
     save_dir : str or None
         Where to write one rerun recording per session (``session-NN.rrd``); None: none.
     workers : int
@@ -90,6 +96,7 @@ class ExperimentConfig:
     seed: int = 0
     memory: str = "blocks"
     merge_partials: bool = False
+    adapt: bool = False
     save_dir: str | None = None
     workers: int = field(default_factory=lambda: max(1, min(2, os.cpu_count() or 1)))
     learner: LearnerConfig = field(default_factory=LearnerConfig)
@@ -300,12 +307,18 @@ def _evaluate(args) -> dict:
     """Run one evaluation session with the given concepts as behaviors; return its tally."""
     cfg, session, concepts, labels, categories = args
     n_s, n_m = cfg.learner.n_sensors, cfg.learner.n_motors
+    learner = None
+    if cfg.adapt:  # the session's own copy: sessions stay independent of each other
+        concepts = copy.deepcopy(list(concepts))
+        learner = ConceptLearner(cfg.learner)
+        learner.load_long_term(concepts)
+        learner.enabled = False
     concept_behaviors = [ConceptBehavior(c, n_s, n_m, cfg.behavior) for c in concepts]
     wander = Wander()
     log = RecognitionLog(labels, categories, floor=wander.activation)
     recording = _SessionRecording(cfg, session)
     try:
-        with Session(cfg.world, seed=session_seed(cfg.seed, session),
+        with Session(cfg.world, seed=session_seed(cfg.seed, session), learner=learner,
                      behaviors=[Avoid(), wander, *concept_behaviors],
                      observers=[log, *recording.observers]) as s:
             summary = s.run(minutes=cfg.minutes)
@@ -424,7 +437,8 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
         "protocol": {"sessions": cfg.sessions, "learn_every": cfg.learn_every,
                      "minutes": cfg.minutes, "learn_minutes": cfg.learn_minutes or cfg.minutes,
                      "seed": cfg.seed, "memory": cfg.memory,
-                     "merge_partials": cfg.merge_partials, "horizon": cfg.behavior.horizon,
+                     "merge_partials": cfg.merge_partials, "adapt": cfg.adapt,
+                     "horizon": cfg.behavior.horizon,
                      "trigger": cfg.behavior.trigger, "track_length": cfg.behavior.track_length,
                      "scale_quantile": cfg.learner.scale_quantile, "model": cfg.behavior.model,
                      "exemplars": cfg.learner.exemplars,
@@ -468,6 +482,7 @@ def format_table(result: dict) -> str:
         f"track length: {p.get('track_length')}, model: {p.get('model')}, exemplars: "
         f"{p.get('exemplars')} (margin {p.get('exemplar_margin')}), horizon: {p['horizon']}, "
         f"CMD d_x quantile: {p.get('scale_quantile')}, merge partials: {p['merge_partials']}, "
+        f"adapt: {p.get('adapt', False)}, "
         f"seed {p['seed']})",
         "",
         f"{'learning session':>16} {'basic (of 4)':>13} {'extra':>6} {'partial':>8} "
@@ -566,6 +581,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--merge-partials", action="store_true",
                         help="fold concepts that are part of a longer one into it before "
                              "evaluation (smcl.subsumption)")
+    parser.add_argument("--adapt", action="store_true",
+                        help="evaluation sessions run the learner disabled: matches accommodate "
+                             "the concepts (and add exemplars); no discovery or promotion")
     parser.add_argument("--json", metavar="PATH", help="write the full result as JSON")
     parser.add_argument("--save", metavar="DIR", dest="save_dir",
                         help="write one rerun recording per session to DIR")
@@ -584,7 +602,8 @@ def config_from_args(args) -> ExperimentConfig:
     return ExperimentConfig(sessions=args.sessions, learn_every=args.learn_every,
                             minutes=args.minutes, learn_minutes=args.learn_minutes,
                             seed=args.seed, memory=args.memory,
-                            merge_partials=args.merge_partials, behavior=behavior,
+                            merge_partials=args.merge_partials, adapt=args.adapt,
+                            behavior=behavior,
                             save_dir=args.save_dir,
                             learner=LearnerConfig(l_min=args.l_min, scale_quantile=args.quantile,
                                                   exemplars=args.exemplars,

@@ -205,9 +205,9 @@ class ConceptBehavior(Behavior):
         self._onset = int(active[0]) if active.size and active[0] > 0 else None
         self._window_cache: np.ndarray | None = None
         self._bank = None
+        self._newest = None  # the concept's newest exemplar the bank was built with
         if self.config.trigger == "track" and self.config.model == "exemplars":
-            self._bank = _ExemplarBank.of(getattr(concept, "exemplars", ()), n_sensors,
-                                          n_motors, self.config.track_length)
+            self._build_bank()
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -304,9 +304,25 @@ class ConceptBehavior(Behavior):
         self.command[self._motor_idx] = self._motors[position]
         self.activation = activation_of(self._distance_sum / self._steps)
 
+    def _build_bank(self) -> None:
+        exemplars = getattr(self.concept, "exemplars", None) or ()
+        self._bank = _ExemplarBank.of(exemplars, self.n_sensors, self.n_motors,
+                                      self.config.track_length)
+        self._newest = exemplars[-1] if exemplars else None
+
+    def _refresh_bank(self) -> None:
+        """Rebuild the bank if the concept gained an exemplar (a learner accommodated it)."""
+        exemplars = getattr(self.concept, "exemplars", None)
+        if exemplars and exemplars[-1] is not self._newest:
+            self._build_bank()
+            for x in self._history:  # the readings the old bank had seen
+                self._bank.push(x)
+
     def _track_exemplars(self, sensors: np.ndarray) -> None:
+        self._refresh_bank()
         bank = self._bank
         bank.push(sensors)
+        self._history.append(sensors)
         self._quiet = 0 if np.any(sensors > self.config.silence_level) else self._quiet + 1
         found = bank.nearest()
         if found is None or self._quiet >= bank.k:  # nothing in range for k steps: idle

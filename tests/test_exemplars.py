@@ -154,3 +154,22 @@ def test_exemplars_survive_a_save_and_load(tmp_path, learned):
     plain = [concept(7)]  # a concept without exemplars round-trips to none
     back, _ = load_concepts(save_concepts(tmp_path / "plain.npz", plain))
     assert back[0].exemplars == []
+
+
+def test_a_behavior_picks_up_an_exemplar_its_concept_gains():
+    t = np.arange(150)
+    old = np.stack([0.5 + 0.3 * np.sin(t / 7.0), 0.9 * np.ones(150), np.zeros(150),
+                    np.ones(150), np.ones(150)], axis=1)
+    new = np.stack([0.6 + 0.3 * np.cos(t**2 / 500.0), 0.2 * np.ones(150), np.zeros(150),
+                    -np.ones(150), np.ones(150)], axis=1)
+    c = Concept(id=5, center=old[:, [0, 3, 4]], dims=(0, 3, 4), mu=0.1, sigma=0.01, n=2,
+                exemplars=[old])
+    b = ConceptBehavior(c, N_S, N_M)
+    for v in new[20:40, :N_S]:
+        b.step(v, 0.0)
+    before = b.activation
+    c.add_exemplar(new, limit=4)  # e.g. a disabled learner accommodated the concept
+    for v in new[40:45, :N_S]:
+        b.step(v, 0.0)
+    assert before < 0.45 and b.activation == pytest.approx(0.5)
+    np.testing.assert_array_equal(b.command, new[45, N_S:])

@@ -161,3 +161,18 @@ def test_save_writes_one_verifiable_recording_per_session(tmp_path):
                               text=True, env={**os.environ, "CI": "1"}, timeout=120)
         assert done.returncode == 0, done.stdout + done.stderr
     assert json.loads((tmp_path / "r.json").read_text())["sim_seconds"] == pytest.approx(60)
+
+
+def test_adapting_evaluation_sessions_accommodate_a_copy_of_the_concepts(learned):
+    """--adapt: a disabled learner in the evaluation session; the learned concepts stay as they
+    were (each session adapts its own copy)."""
+    from dataclasses import replace
+
+    learner, _, _, scores = learned
+    concepts = learner.long_term
+    before = [(c.n, len(c.exemplars)) for c in concepts]
+    labels = {f"concept-{s.id}": s.label for s in scores}
+    cfg = replace(CFG, minutes=2, adapt=True)
+    out = experiment._evaluate((cfg, 2, concepts, labels, {}))
+    assert out["tally"].samples > 0
+    assert [(c.n, len(c.exemplars)) for c in concepts] == before
