@@ -755,11 +755,18 @@ class _MotifKernel:
                 top = g.argmax(axis=1)
                 g_max = g[at, top].astype(np.float64)
                 banned = np.isinf(g_max)
-                k_.lo_up[r] = np.where(banned, np.inf, self.exact(r, cols[top]))
-                k_.lo_low[r] = np.where(banned, np.inf, (sq_a - 2.0 * (g_max + e_row)) / m
-                                        * c.sq * (1 - 1e-12))
+                # A row whose best lies clear of its second best by more than both errors has
+                # that pair as its exact minimum: nothing is left to resolve (3 rows in 4 of a
+                # session's stream; the others hold near-equal pairs).
+                g[at, top] = -np.inf
+                with np.errstate(invalid="ignore"):  # a banned row: -inf - -inf, not clear
+                    clear = ~banned & (g_max - g.max(axis=1).astype(np.float64) > 2.0 * e_row)
+                lo_up = np.where(banned, np.inf, self.exact(r, cols[top]))
+                k_.lo_up[r] = lo_up
+                k_.lo_low[r] = np.where(banned, np.inf, np.where(
+                    clear, lo_up, (sq_a - 2.0 * (g_max + e_row)) / m * c.sq * (1 - 1e-12)))
                 k_.lo_j[r] = cols[top]
-                k_.lo_exact[r], k_.known[r] = banned, True
+                k_.lo_exact[r], k_.known[r] = banned | clear, True
 
     # -------------------------------------------------------------- float64 resolution
     def _products64(self, rows: np.ndarray) -> np.ndarray:
