@@ -173,3 +173,16 @@ def test_a_behavior_picks_up_an_exemplar_its_concept_gains():
         b.step(v, 0.0)
     assert before < 0.45 and b.activation == pytest.approx(0.5)
     np.testing.assert_array_equal(b.command, new[45, N_S:])
+
+
+def test_keeping_exemplars_changes_no_decision_of_the_learner(learned):
+    stream, with_exemplars = learned
+    plain = ConceptLearner(LearnerConfig(n_sensors=8, n_motors=2, l_min=40, exemplars=0))
+    events = plain.process(stream.X)
+    again = ConceptLearner(with_exemplars.config)
+    assert again.process(stream.X) == events  # every event, field for field
+    for a, b in zip([*plain.long_term, *plain.short_term],
+                    [*again.long_term, *again.short_term], strict=True):
+        assert (a.id, a.dims, a.n, a.occurrences, a.mu, a.sigma) == \
+            (b.id, b.dims, b.n, b.occurrences, b.mu, b.sigma)
+        np.testing.assert_array_equal(a.center, b.center)
