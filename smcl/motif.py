@@ -304,9 +304,9 @@ def _pair_motifs(new, w, n_sensors, l_min, l_max, w_hat, zeta, extension, combin
 
 
 class _Thresholds:
-    """Each dimension's all-pairs extrema and threshold (lines 6-12) for one window pair, made
-    when first asked for.
+    """Each dimension's all-pairs extrema and threshold (lines 6-12) for one window pair.
 
+    They are made when first asked for.
     `kernel(k)` runs `motif_extrema` for dimension k (and ``d_x`` from the lattice when
     `scale_quantile` < 1) and returns its rows, their columns and the threshold of line 12, or
     None when no pair is allowed; `get(k)` the threshold alone. The kernel is exact, so when a
@@ -430,7 +430,7 @@ def _window_lattice(w: Window, m: int) -> _Lattice:
 
 
 def _lattice_quantiles(la: _Lattice, lb: _Lattice, dims: np.ndarray, q: float) -> np.ndarray:
-    """The q-quantile of each dimension's lattice-pair distances, computing few of them.
+    """Return the q-quantile of each dimension's lattice-pair distances, computing few of them.
 
     Notes
     -----
@@ -635,11 +635,13 @@ def _frontier_steps(sq, xa, xb, flat_x, flat_y, m, threshold, rule):
 
 
 def _steps_short(sq, xa, xb, trivial, m, threshold, gap, complete):
-    """`_frontier_steps` over a short prefix, step by step in Python floats (the same IEEE
-    operations in the same order as the arrays': the seed's and the steps' point-wise distances
-    summed one after another, each cost a difference of two partial sums over m): no array
-    operation's overhead for the few dozen steps most extensions take. None when the prefix
-    holds no stop and is not the whole side."""
+    """Run `_frontier_steps` over a short prefix, step by step in Python floats.
+
+    The same IEEE operations in the same order as the arrays' (the seed's and the steps'
+    point-wise distances summed one after another, each cost a difference of two partial sums
+    over m), without an array operation's overhead for the few dozen steps most extensions take.
+    None when the prefix holds no stop and is not the whole side.
+    """
     sums = [0.0]
     acc = 0.0
     for v in sq:
