@@ -123,6 +123,10 @@ class LearnerConfig:
     exemplar_margin : int
         Samples of context kept before and after each exemplar (as far as its window reaches).
         Default 50 (2.5 s): measured best of 0-100 on recorded streams (docs/experiment.md).
+    exemplar_level : float
+        A matched instance becomes an exemplar only if its t-test p-value is at least this (the
+        two instances of a discovery always do). Default 0.0: every accepted match; a higher
+        level keeps only the confident ones.
     hankel_window : int or None
         Length w of each Hankel column (Algorithm 1's M); None means ``l_min // 10`` (paper: 12).
     hankel_columns : int or None
@@ -202,6 +206,7 @@ class LearnerConfig:
     scale_quantile: float = 0.97
     exemplars: int = 16
     exemplar_margin: int = 50
+    exemplar_level: float = 0.0
     # --- change point discovery (RSST)
     hankel_window: int | None = None
     hankel_columns: int | None = None
@@ -361,6 +366,10 @@ class LearnerConfig:
         for name in ("exemplars", "exemplar_margin"):
             if not _is_int(getattr(self, name)) or getattr(self, name) < 0:
                 raise ConfigError(f"{name} must be an integer >= 0, got {getattr(self, name)!r}")
+        if not (isinstance(self.exemplar_level, (int, float)) and 0 <= self.exemplar_level <= 1):
+            raise ConfigError(
+                f"exemplar_level must be a number in [0, 1], got {self.exemplar_level!r}"
+            )
         if not _is_int(self.max_seeds) or self.max_seeds < 1:
             raise ConfigError(f"max_seeds must be an integer >= 1, got {self.max_seeds!r}")
         for name in ("count_repeats", "cmd_all_windows", "complete_motor"):

@@ -308,8 +308,11 @@ class ConceptLearner:
             # a stretched match is resampled back to the concept's length (Eq. 9 needs it)
             instance = resample(instance, concept.length)
             concept.accommodate(instance, occurrence=occ)
-            concept.add_exemplar(self._context(data, cand.offset, cand.offset + cand.length),
-                                 self.config.exemplars)
+            if cand.p_value >= self.config.exemplar_level:
+                concept.add_exemplar(
+                    self._context(data, cand.offset, cand.offset + cand.length),
+                    self.config.exemplars,
+                )
         return Match(
             t=t, decided=now, concept_id=concept.id, memory=memory, p_value=cand.p_value,
             offset=cand.offset, start=occ[0], stop=occ[1], distance=cand.distance,

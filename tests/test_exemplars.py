@@ -186,3 +186,24 @@ def test_keeping_exemplars_changes_no_decision_of_the_learner(learned):
         assert (a.id, a.dims, a.n, a.occurrences, a.mu, a.sigma) == \
             (b.id, b.dims, b.n, b.occurrences, b.mu, b.sigma)
         np.testing.assert_array_equal(a.center, b.center)
+
+
+def test_exemplar_level_keeps_only_confident_matches():
+    from smcl.events import Match
+
+    stream = planted_motifs(l_min=40, n_occurrences=6, n_types=2, seed=3)
+    level = 0.999
+    learner = ConceptLearner(LearnerConfig(n_sensors=8, n_motors=2, l_min=40,
+                                           exemplar_level=level))
+    events = learner.process(stream.X)
+    concepts = [*learner.long_term, *learner.short_term]
+    kept = {c.id: 2 for c in concepts}  # a discovery keeps its two instances
+    skipped = 0
+    for e in events:
+        if isinstance(e, Match) and not e.repeat and e.concept_id in kept:
+            kept[e.concept_id] += e.p_value >= level
+            skipped += e.p_value < level
+    assert skipped > 0, "the stream should hold matches below the level"
+    assert {c.id: len(c.exemplars) for c in concepts} == {k: min(v, 16) for k, v in kept.items()}
+    with pytest.raises(ConfigError, match="exemplar_level"):
+        LearnerConfig(exemplar_level=1.5)
