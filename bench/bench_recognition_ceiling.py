@@ -68,16 +68,16 @@ def vote(tests, groups) -> float:
 
 
 def encounters(kinds, min_len=60, length=290, pre=10):
-    """Ground-truth encounters: (start, stop, type) of runs in range ("corner" if one is in it)."""
+    """Ground-truth encounters: (start, stop, majority type) of runs in range, cut as concepts."""
     out, t, n = [], 0, len(kinds)
     while t < n:
         if kinds[t] != "none":
             s = t
             while t < n and kinds[t] != "none":
                 t += 1
-            seg = kinds[s:t]
             if t - s >= min_len and s >= pre and s - pre + length <= n:
-                kind = "corner" if "corner" in seg else Counter(seg).most_common(1)[0][0]
+                cut = kinds[s - pre:s - pre + length]
+                kind = Counter(cut[cut != "none"]).most_common(1)[0][0]
                 out.append((s - pre, s - pre + length, str(kind)))
         t += 1
     return out
