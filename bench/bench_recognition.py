@@ -85,6 +85,18 @@ def evaluate(concepts, labels, config: ConceptBehaviorConfig, seed: int, minutes
     return log.tally.accuracy, log.tally.samples
 
 
+def print_row(name: str, accs, base: float | None, against: str, width: int = 30) -> float:
+    """Print one setting's accuracies, their mean and its ratio to `base`; return the base.
+
+    The first row printed (``base`` None) is the baseline the others are compared with.
+    """
+    mean = float(np.mean(accs))
+    base = mean if base is None else base
+    print(f"  {name:<{width}} {' '.join(f'{100 * a:5.1f}%' for a in accs)}"
+          f"   mean {100 * mean:5.1f}%   vs {against} {mean / base:5.2f}x", flush=True)
+    return base
+
+
 def main() -> None:
     seeds = [int(s) for s in os.environ.get("SMCL_BENCH_SEEDS", "11,12,13").split(",")]
     t0 = time.perf_counter()
@@ -98,10 +110,7 @@ def main() -> None:
         for seed in seeds:
             acc, n = evaluate(concepts, labels, config, seed)
             accs.append(acc or 0.0)
-        mean = float(np.mean(accs))
-        base = mean if base is None else base
-        print(f"  {name:<30} accuracy {' '.join(f'{100 * a:5.1f}%' for a in accs)}"
-              f"   mean {100 * mean:5.1f}%   vs paper reading {mean / base:5.2f}x")
+        base = print_row(name, accs, base, "paper reading")
     print(f"  ({time.perf_counter() - t0:.0f} s)")
 
 

@@ -31,6 +31,7 @@ from numpy.lib.stride_tricks import sliding_window_view
 import app.experiment as experiment
 from app.experiment import ExperimentConfig, _learn
 from app.session import Observer
+from bench.bench_recognition import print_row
 from bench.bench_recognition_learned import evaluation_stream
 
 K = 20  # 1 s at 20 Hz, the default track_length
@@ -177,10 +178,7 @@ def main() -> None:
                 vote(tests, instance_groups(concepts, labels, X, m)))
     base = None
     for name, accs in results.items():
-        mean = float(np.mean(accs))
-        base = mean if base is None else base
-        print(f"  {name:<36} {' '.join(f'{100 * a:5.1f}%' for a in accs)}   mean "
-              f"{100 * mean:5.1f}%   vs center {mean / base:5.2f}x")
+        base = print_row(name, accs, base, "center", width=36)
     print(f"  ({time.perf_counter() - t0:.0f} s)")
 
 
