@@ -314,7 +314,11 @@ class ConceptBehavior(Behavior):
         """Rebuild the bank if the concept gained an exemplar (a learner accommodated it)."""
         exemplars = getattr(self.concept, "exemplars", None)
         if exemplars and exemplars[-1] is not self._newest:
+            old = self._bank
             self._build_bank()
+            if self._bank is None:  # no exemplar long enough any more: keep what we had
+                self._bank = old
+                return
             for x in self._history:  # the readings the old bank had seen
                 self._bank.push(x)
 
