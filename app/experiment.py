@@ -124,6 +124,11 @@ class ExperimentConfig:
             raise ConfigError(f"memory must be one of {MEMORY_MODES}, got {self.memory!r}")
 
     @property
+    def learning_minutes(self) -> float:
+        """Simulated minutes of a learning session (`learn_minutes`, else `minutes`)."""
+        return self.learn_minutes if self.learn_minutes is not None else self.minutes
+
+    @property
     def learning_sessions(self) -> list[int]:
         """1-based numbers of the sessions with the learner enabled."""
         return list(range(1, self.sessions + 1, self.learn_every))
@@ -237,8 +242,11 @@ class _SessionRecording:
 
 
 def _learn(cfg: ExperimentConfig, session: int, learner: ConceptLearner | None = None,
-           truth: TruthLog | None = None):
+           truth: TruthLog | None = None, observers=()):
     """Run one learning session; return the learner, the truth so far, a summary, the scores.
+
+    `observers` watch the session beside the truth log and the recording (e.g. a benchmark
+    keeping the stream).
 
     A lifelong learner's sample indices continue across sessions, so its truth log does too.
     """
@@ -251,8 +259,8 @@ def _learn(cfg: ExperimentConfig, session: int, learner: ConceptLearner | None =
     try:
         with Session(cfg.world, seed=session_seed(cfg.seed, session), learner=learner,
                      behaviors=[Avoid(), Wander()],
-                     observers=[truth, *recording.observers]) as s:
-            summary = s.run(minutes=cfg.learn_minutes or cfg.minutes)
+                     observers=[truth, *recording.observers, *observers]) as s:
+            summary = s.run(minutes=cfg.learning_minutes)
     finally:
         recording.close()
     return learner, truth, summary, score_long_term(learner, truth)
@@ -435,7 +443,7 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
     rec["per_block"] = {str(b): t.as_dict()["accuracy"] for b, t in sorted(per_block.items())}
     return {
         "protocol": {"sessions": cfg.sessions, "learn_every": cfg.learn_every,
-                     "minutes": cfg.minutes, "learn_minutes": cfg.learn_minutes or cfg.minutes,
+                     "minutes": cfg.minutes, "learn_minutes": cfg.learning_minutes,
                      "seed": cfg.seed, "memory": cfg.memory,
                      "merge_partials": cfg.merge_partials, "adapt": cfg.adapt,
                      "horizon": cfg.behavior.horizon,

@@ -28,10 +28,8 @@ from dataclasses import replace
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
-import app.experiment as experiment
 from app.experiment import ExperimentConfig, _learn
-from app.session import Observer
-from bench.bench_recognition import print_row
+from bench.bench_recognition import _Stream, print_row
 from bench.bench_recognition_learned import evaluation_stream
 
 K = 20  # 1 s at 20 Hz, the default track_length
@@ -84,28 +82,10 @@ def encounters(kinds, min_len=60, length=290, pre=10):
     return out
 
 
-class _Keep(Observer):
-    def __init__(self):
-        self.sm = []
-
-    def on_step(self, session, record, events):
-        self.sm.append(record.sm)
-
-
 def learning_session(seed: int):
     """Learning session 1 of experiment seed `seed`: its long-term concepts, labels and stream."""
-    keep = _Keep()
-    original = experiment.Session
-
-    class Session(original):  # the experiment's own session, with one more observer
-        def __init__(self, *args, observers=(), **kw):
-            super().__init__(*args, observers=[*observers, keep], **kw)
-
-    experiment.Session = Session
-    try:
-        learner, _, _, scores = _learn(replace(ExperimentConfig(), seed=seed), 1)
-    finally:
-        experiment.Session = original
+    keep = _Stream()
+    learner, _, _, scores = _learn(replace(ExperimentConfig(), seed=seed), 1, observers=[keep])
     return learner.long_term, {s.id: s.label for s in scores}, np.array(keep.sm)
 
 

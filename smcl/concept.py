@@ -129,7 +129,6 @@ class Concept:
         occurrences: list[tuple[int, int]],
         born: int = 0,
         constant_dims: tuple[int, ...] = (),
-        exemplars: list[np.ndarray] = (),
     ) -> Concept:
         """Build a concept from the two instances of a motif.
 
@@ -149,8 +148,6 @@ class Concept:
             Sample index of the discovery.
         constant_dims : tuple of int
             Constant motor dimensions included in `dims`.
-        exemplars : sequence of numpy.ndarray
-            The two instances as exemplars (see the class), if the learner keeps them.
 
         Returns
         -------
@@ -178,7 +175,6 @@ class Concept:
             occurrences=list(occurrences),
             born=born,
             constant_dims=constant_dims,
-            exemplars=list(exemplars),
         )
 
     def accommodate(self, instance, occurrence: tuple[int, int] | None = None) -> Accommodation:
