@@ -37,6 +37,7 @@ import numpy as np
 from smcl.change_point import ChangeDetector, ChangePoint
 from smcl.concept import Concept
 from smcl.config import LearnerConfig
+from smcl.distance import _WindowSpectrum
 from smcl.errors import ConfigError, InputError, check_matrix, check_vector
 from smcl.events import (
     ChangePointEvent,
@@ -244,14 +245,16 @@ class ConceptLearner:
         data, start = self._window(int(cp.t))  # line 4
         t = int(cp.t)
         events: list[Event] = []
+        # both memories are matched against the same window: its spectra are computed once
+        spectrum = _WindowSpectrum(data) if len(self._lm) or len(self._sm) else None
         lm = match_pattern(data, self._lm.as_list(), level=c.match_level, ties=c.match_ties,
-                           stretches=c.match_stretches, around=self._around())
+                           stretches=c.match_stretches, around=self._around(), spectrum=spectrum)
         sm = None
         if c.memory_order == "joint" and lm.concept is not None:
             # both memories tested; the better of their two winners (distance relative to mu)
             sm = match_pattern(data, self._sm.as_list(), level=c.match_level,
                                ties=c.match_ties, stretches=c.match_stretches,
-                               around=self._around())
+                               around=self._around(), spectrum=spectrum)
             if sm.concept is None or _relative(lm) <= _relative(sm):
                 sm = None
         if lm.concept is not None and sm is None:  # lines 5-6
@@ -260,7 +263,7 @@ class ConceptLearner:
         if sm is None:
             sm = match_pattern(data, self._sm.as_list(), level=c.match_level,
                                ties=c.match_ties, stretches=c.match_stretches,
-                               around=self._around())
+                               around=self._around(), spectrum=spectrum)
         if sm.concept is not None:  # lines 8-9
             match = self._accommodate(sm, data, start, t, now, "short")
             events.append(match)

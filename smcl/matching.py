@@ -89,6 +89,7 @@ def match_pattern(
     ties: str = "best",
     stretches: Sequence[float] = (0.0,),
     around: tuple[int, int] | None = None,
+    spectrum: _WindowSpectrum | None = None,
 ) -> MatchResult:
     """Match the window around a change point against the concepts of one memory.
 
@@ -110,6 +111,10 @@ def match_pattern(
     around : (int, int), optional
         Only subsequences overlapping ``window[around[0]:around[1]]`` (the change point's
         neighbourhood) are candidates. None (the paper's): any offset of the window.
+    spectrum : smcl.distance._WindowSpectrum, optional
+        The window's spectra and sliding sums, when the caller matches the same window against
+        several memories (the learner: long-term, then short-term) and builds them once; made
+        here when None.
 
     Returns
     -------
@@ -136,7 +141,8 @@ def match_pattern(
         raise InputError("window has non-finite values (NaN or inf)")
     candidates = []
     by_id = {}
-    spectrum = _WindowSpectrum(window) if concepts else None
+    if spectrum is None and concepts:
+        spectrum = _WindowSpectrum(window)
     for concept in concepts:
         candidate = _test(window, spectrum, concept, level, stretches, around)
         if candidate is not None:

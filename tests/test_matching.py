@@ -166,3 +166,22 @@ def test_several_centers_slide_as_each_one_alone():
         together = spectrum.sliding_many(dims, centers)
         for c, profile in zip(centers, together, strict=True):
             np.testing.assert_array_equal(profile, spectrum.sliding(dims, c))
+
+
+def test_a_shared_spectrum_matches_as_one_built_per_memory():
+    """`match_pattern` over a spectrum built once for two memories: the same results, bit for bit."""
+    from smcl.distance import _WindowSpectrum
+
+    rng = np.random.default_rng(11)
+    window = np.cumsum(rng.standard_normal((600, 4)), axis=0)
+    memories = [
+        [_concept(0, window[50:170, [0, 2]] + 0.05, (0, 2), 0.5),
+         _concept(1, window[300:420, [1]] - 0.1, (1,), 0.2)],
+        [_concept(2, window[200:330, [0, 1, 3]], (0, 1, 3), 0.1)],
+    ]
+    spectrum = _WindowSpectrum(window)
+    for concepts in memories:
+        for kw in ({}, {"stretches": (-0.1, 0.0, 0.1), "around": (250, 350)}):
+            alone = match_pattern(window, concepts, level=0.05, **kw)
+            shared = match_pattern(window, concepts, level=0.05, spectrum=spectrum, **kw)
+            assert shared == alone
