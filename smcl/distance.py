@@ -561,9 +561,20 @@ def motif_extrema(
 
 
 def _windows(x: np.ndarray, m: int) -> np.ndarray:
-    """Return the m-long subsequences of a 1-D series, a read-only view (sliding_window_view's)."""
-    return as_strided(x, shape=(x.shape[0] - m + 1, m), strides=(x.strides[0],) * 2,
-                      writeable=False)
+    """Return the m-long subsequences of a 1-D series, a read-only view (sliding_window_view's).
+
+    Built with the ndarray constructor on `x`'s base buffer: as_strided costs ten times as much
+    (10 us a call, and the kernel makes two per call).
+    """
+    base = x if x.base is None else x.base
+    if not (isinstance(base, np.ndarray) and base.flags.c_contiguous and base.dtype == x.dtype
+            and x.strides[0] > 0):
+        return as_strided(x, shape=(x.shape[0] - m + 1, m), strides=(x.strides[0],) * 2,
+                          writeable=False)
+    offset = x.__array_interface__["data"][0] - base.__array_interface__["data"][0]
+    out = np.ndarray((x.shape[0] - m + 1, m), x.dtype, base, offset, (x.strides[0],) * 2)
+    out.flags.writeable = False
+    return out
 
 
 def _moments(x: np.ndarray, m: int, mean=None, std=None):
@@ -842,7 +853,9 @@ def _augmented(sub: np.ndarray, sq: np.ndarray | None, *, right: bool,
 
 
 def _sliding_sum(x: np.ndarray, m: int) -> np.ndarray:
-    csum = np.concatenate([[0.0], np.cumsum(x)])
+    csum = np.empty(x.shape[0] + 1)
+    csum[0] = 0.0
+    np.cumsum(x, out=csum[1:])
     return csum[m:] - csum[:-m]
 
 
@@ -860,11 +873,11 @@ def _fill_band_at(g: np.ndarray, rows: np.ndarray, cols: np.ndarray, exclude: tu
     bisection and written as a slice (cheaper, at these sizes, than flat indices for all rows).
     """
     lo, hi = exclude
-    start = np.searchsorted(cols, rows + lo, side="right").tolist()
-    stop = np.searchsorted(cols, rows + hi, side="left").tolist()
-    for k, (c0, c1) in enumerate(zip(start, stop, strict=True)):
-        if c1 > c0:
-            g[k, c0:c1] = value
+    start = np.searchsorted(cols, rows + lo, side="right")
+    stop = np.searchsorted(cols, rows + hi, side="left")
+    hit = np.flatnonzero(stop > start)  # often none: the two windows lie apart in the stream
+    for k, c0, c1 in zip(hit.tolist(), start[hit].tolist(), stop[hit].tolist(), strict=True):
+        g[k, c0:c1] = value
 
 
 def _fill_band(g: np.ndarray, r0: int, exclude: tuple[int, int], value: float) -> None:

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from smcl.concept import Concept
-from smcl.distance import MotifColumns, motif_extrema
+from smcl.distance import MotifColumns, motif_extrema, one_blas_thread
 from smcl.memory import Window
 
 __all__ = [
@@ -235,32 +235,34 @@ def constrained_motif_discovery(
     """
     lag_tol = w_hat if lag_tol is None else lag_tol
     result = CMDResult()
-    for w in working:
-        result.compared += 1
-        motifs = _pair_motifs(new, w, n_sensors, l_min, l_max, w_hat, zeta, extension, combine,
-                              max_seeds, metric, lag_tol, seed_span, complete_motor,
-                              scale_quantile)
-        found = False
-        for motif in motifs:
-            if motif.kind != "sensorimotor":
-                result.dropped[motif.kind] += 1
-                continue
-            occs = ((new.start + motif.i0, new.start + motif.i1),
-                    (w.start + motif.j0, w.start + motif.j1))
-            taken = [(new.start + m.i0, new.start + m.i1) for m in result.motifs]
-            taken += [(p.start + m.j0, p.start + m.j1)
-                      for m, p in zip(result.motifs, result.partners, strict=True)]
-            if (explained is not None and any(explained(o) for o in occs)) or any(
-                    same_instance(o, t) for o in occs for t in taken):
-                result.dropped["explained"] += 1
-                continue
-            result.motifs.append(motif)
-            result.partners.append(w)
-            found = True
-        if found and result.partner is None:
-            result.partner = w
-        if found and not all_windows:
-            break
+    # the kernel's products run on one BLAS thread: set once for the whole call, not per product
+    with one_blas_thread():
+        for w in working:
+            result.compared += 1
+            motifs = _pair_motifs(new, w, n_sensors, l_min, l_max, w_hat, zeta, extension, combine,
+                                  max_seeds, metric, lag_tol, seed_span, complete_motor,
+                                  scale_quantile)
+            found = False
+            for motif in motifs:
+                if motif.kind != "sensorimotor":
+                    result.dropped[motif.kind] += 1
+                    continue
+                occs = ((new.start + motif.i0, new.start + motif.i1),
+                        (w.start + motif.j0, w.start + motif.j1))
+                taken = [(new.start + m.i0, new.start + m.i1) for m in result.motifs]
+                taken += [(p.start + m.j0, p.start + m.j1)
+                          for m, p in zip(result.motifs, result.partners, strict=True)]
+                if (explained is not None and any(explained(o) for o in occs)) or any(
+                        same_instance(o, t) for o in occs for t in taken):
+                    result.dropped["explained"] += 1
+                    continue
+                result.motifs.append(motif)
+                result.partners.append(w)
+                found = True
+            if found and result.partner is None:
+                result.partner = w
+            if found and not all_windows:
+                break
     return result
 
 

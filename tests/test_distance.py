@@ -363,3 +363,17 @@ def test_motif_kernel_one_seed_from_a_wide_span_against_the_naive_twin(kind):
             assert full[i] == pytest.approx(d_rows[i], rel=1e-9, abs=1e-12)
             assert matrix[i, best_j[i]] == pytest.approx(d_rows[i], rel=1e-9, abs=1e-12)
             assert ok_b[best_j[i]] and not band[0] < best_j[i] - i < band[1]
+
+
+def test_subsequence_views_are_sliding_window_views():
+    """`_windows` (the ndarray constructor on the base buffer) gives sliding_window_view's rows."""
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    from smcl.distance import _windows
+
+    x = np.random.default_rng(3).standard_normal((300, 6))
+    for series in (x[:, 2], x[7:, 4], np.ascontiguousarray(x[:, 1]), x[:, 3] * 2.0, x[::2, 0],
+                   x[::-1, 5], np.arange(40.0)):
+        got = _windows(series, 24)
+        np.testing.assert_array_equal(got, sliding_window_view(series, 24))
+        assert not got.flags.writeable
