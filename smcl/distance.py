@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import ctypes
 import glob
+import math
 import os
 import threading
 from collections.abc import Iterator
@@ -45,6 +46,8 @@ __all__ = [
 # Rows of the distance matrix computed at a time: a (256 x 2377) float32 block is 2.4 MB and
 # stays in cache while it is reduced (never materialise the whole matrix).
 _BLOCK_ROWS = 256
+# Rows of close means computed together against the run of columns their means allow.
+_TILE_ROWS = 32
 _U32 = float(np.finfo(np.float32).eps) / 2  # unit roundoffs
 _U64 = float(np.finfo(np.float64).eps) / 2
 
@@ -431,7 +434,8 @@ class MotifColumns:
         self.half = 0.5 * self.sum_sq[self.cols]
         self.norm_max = float(self.norm.max()) if self.cols.size else 0.0
         self.half_max = float(self.half.max()) if self.cols.size else 0.0
-        self.by_mean = self.cols[np.argsort(self.mean[self.cols], kind="stable")]
+        self.pos_by_mean = np.argsort(self.mean[self.cols], kind="stable")
+        self.by_mean = self.cols[self.pos_by_mean]
         self.mean_sorted = self.mean[self.by_mean]
         self.std_sorted = np.sort(self.std[self.cols])
         self.table = RowTable()
@@ -443,6 +447,13 @@ class MotifColumns:
             self._right[dtype] = _augmented(self.sub[self.cols], self.sum_sq[self.cols],
                                             right=True, dtype=dtype).T.copy()
         return self._right[dtype]
+
+    def right_by_mean(self, dtype) -> np.ndarray:
+        """`right` with the columns in the order of their means (`by_mean`)."""
+        key = ("by_mean", dtype)
+        if key not in self._right:
+            self._right[key] = np.ascontiguousarray(self.right(dtype)[:, self.pos_by_mean])
+        return self._right[key]
 
 
 def motif_extrema(
@@ -525,22 +536,37 @@ def motif_extrema(
     rows = np.flatnonzero(ok_a)
     known = c.table.rebase(side.start, na)
     want = rows if wanted is None else rows[wanted[rows]]
-    low, low_row, high = np.inf, -1, -np.inf
+    low, high = np.inf, -np.inf
     if rows.size and c.cols.size:
         kernel = _MotifKernel(side, c, known)
         is_wanted = np.zeros(na, dtype=bool)
         is_wanted[want] = True
         if c.want_max:  # every row
-            todo = rows[~known.known[rows]]
+            kernel.scan(rows[~known.known[rows]])
         else:  # the wanted rows, and those that can come below the smallest distance known
-            low, low_row = kernel.smallest(rows)
+            low = kernel.smallest(rows)[0]
+            have_want = want[known.known[want]]
+            low_want = float(known.lo_up[have_want].min()) if have_want.size else np.inf
             if np.count_nonzero(known.known[rows]) < rows.size // 2:
-                low, low_row = min((low, low_row), kernel.guess(rows))
-            rest = rows[~known.known[rows] & ~is_wanted[rows]]
-            todo = np.union1d(want[~known.known[want]],
-                              kernel.could_hold(rest, low) if low > 0.0 else rest[:0])
-        kernel.scan(todo)
-        low, low_row = min((low, low_row), kernel.settle(want, rows, all_wanted))
+                d, i = kernel.guess(rows)
+                if d.size:
+                    low = min(low, float(d.min()))
+                    low_want = min(low_want, float(d[is_wanted[i]].min(initial=np.inf)))
+            # rows not computed, or whose run of columns fell short of what they are needed for
+            if all_wanted:  # every wanted row's own minimum, over all columns
+                kernel.scan(want[~known.known[want] | (known.lo_out[want] < np.inf)])
+                low = min(low, kernel.smallest(rows)[0])
+                fresh = want[:0]
+            else:
+                low = min(low, low_want)
+                fresh = want[~known.known[want]
+                             | (~known.lo_exact[want] & (known.lo_out[want] <= low_want))]
+            rest = rows[(~known.known[rows] | (~known.lo_exact[rows] & (known.lo_out[rows] <= low)))
+                        & ~is_wanted[rows]]
+            near = kernel.could_hold(rest, low) if low > 0.0 else rest[:0]  # nothing is below 0
+            todo = np.concatenate([fresh, near])
+            low = kernel.scan_below(todo, is_wanted[todo], low_want, low)
+        low = min(low, kernel.settle(want, rows, all_wanted)[0])
         if c.want_max:
             high = kernel.settle_largest(rows)
     d_rows = np.full(na, np.inf)
@@ -622,7 +648,8 @@ class RowTable:
     """
 
     _FIELDS = (("known", bool), ("lo_low", float), ("lo_up", float), ("lo_j", np.intp),
-               ("lo_exact", bool), ("hi_low", float), ("hi_up", float), ("hi_exact", bool))
+               ("lo_exact", bool), ("lo_out", float), ("hi_low", float), ("hi_up", float),
+               ("hi_exact", bool))
 
     def __init__(self) -> None:
         self.first = 0
@@ -689,13 +716,18 @@ class _MotifKernel:
         have = rows[k_.known[rows]]
         todo = np.zeros(k_.known.size, dtype=bool)
         todo[want] = True
-        if have.size:
-            low = float(k_.lo_up[have].min())
-            if low > 0.0:  # nothing is below 0
-                todo[have[k_.lo_low[have] <= low]] = True
+        low = float(k_.lo_up[have].min()) if have.size else np.inf
+        if low > 0.0:  # nothing is below 0
+            todo[have[k_.lo_low[have] <= low]] = True
         todo &= ~k_.lo_exact
         if todo.any():
-            self.resolve_min(np.flatnonzero(todo))
+            # what each row's minimum is needed for: at most the smallest known, and for the
+            # wanted rows at most the smallest wanted (each, when all are wanted)
+            bounds = np.full(k_.known.size, low)
+            if want.size:
+                bounds[want] = np.inf if all_wanted else max(float(k_.lo_up[want].min()), low)
+            todo = np.flatnonzero(todo)
+            self.resolve_min(todo, bounds[todo])
         return self.smallest(rows)
 
     def settle_largest(self, rows: np.ndarray) -> float:
@@ -705,8 +737,8 @@ class _MotifKernel:
         self.resolve_max(rows[(k_.hi_up[rows] >= high) & ~k_.hi_exact[rows]])
         return float(k_.hi_up[rows[k_.hi_exact[rows]]].max(initial=high))
 
-    def guess(self, rows: np.ndarray) -> tuple[float, int]:
-        """Return the smallest exact distance of the rows to the columns of the closest means."""
+    def guess(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return exact distances of some rows to the columns of the closest means, and the rows."""
         c, rows = self.c, rows[::4]  # a quarter of the rows: neighbours have close means
         pos = np.searchsorted(c.mean_sorted, self.side.mean[rows])
         i = np.tile(rows, 2)
@@ -715,11 +747,7 @@ class _MotifKernel:
             lag = j - i
             keep = (lag <= self.band[0]) | (lag >= self.band[1])
             i, j = i[keep], j[keep]
-        if i.size == 0:
-            return np.inf, -1
-        d = self.exact(i, j)
-        at = int(np.argmin(d))
-        return float(d[at]), int(i[at])
+        return self.exact(i, j), i
 
     def could_hold(self, rows: np.ndarray, low: float) -> np.ndarray:
         """Return the rows whose means and deviations allow a distance of `low` or less."""
@@ -777,7 +805,100 @@ class _MotifKernel:
                 k_.lo_low[r] = np.where(banned, np.inf, np.where(
                     clear, lo_up, (sq_a - 2.0 * (g_max + e_row)) / m * c.sq * (1 - 1e-12)))
                 k_.lo_j[r] = cols[top]
-                k_.lo_exact[r], k_.known[r] = banned | clear, True
+                k_.lo_exact[r], k_.known[r], k_.lo_out[r] = banned | clear, True, np.inf
+
+    def scan_below(self, rows: np.ndarray, wanted: np.ndarray, bound_want: float,
+                   bound: float) -> float:
+        """Give `rows` intervals for their minima, computing only pairs that can count.
+
+        `bound` is a distance some pair attains (or inf): the smallest distance lies at or below
+        it. `bound_want` (at least `bound`) is the same for the rows flagged `wanted`, whose
+        smallest minimum is wanted. A pair's distance is at least ``(mu_i - mu_j)^2`` (its
+        means' gap), so with the columns in the order of their means a block of rows of close
+        means needs only the columns in one run: those whose mean lies within the square root of
+        the block's bound (widened by the moments' rounding) of the block's means. The others'
+        distances are above the bound: a row's lower bound is the smaller of its run's float32
+        one and the means' bound of the nearest columns left out (``lo_out``), and the row is
+        exact only when its run's best is clear of its second best (as in `scan`) and below the
+        columns left out. The rows, in the order of their means, are cut into tiles of
+        `_TILE_ROWS`, each computed against the union of its rows' runs. Returns `bound`
+        lowered by the rows' exact bests. On the recorded session stream this computes 86 M
+        pairs where `scan` computed 450 M (0.4 % of those have a moments' bound below what
+        they are needed for: most of the rest is the tiles' union of runs).
+        """
+        if rows.size == 0:
+            return bound
+        side, c, k_, m = self.side, self.c, self.known, self.c.m
+        order = np.argsort(side.mean[rows], kind="stable")
+        rows, wanted = rows[order], wanted[order]
+        n, n_cols, means = rows.size, c.cols.size, c.mean_sorted
+        mu = side.mean[rows]
+        err = c.moment_err + side.moment_err
+        # each row's run, then one run of the same width for every tile of _TILE_ROWS rows
+        reach = np.sqrt(np.where(wanted, bound_want, bound)) * (1 + 1e-6) + 2.0 * err
+        first = np.searchsorted(means, mu - reach, side="left")
+        stop = np.searchsorted(means, mu + reach, side="right")
+        starts = np.arange(0, n, _TILE_ROWS)
+        tile_first = np.minimum.reduceat(first, starts)
+        tile_stop = np.maximum(np.maximum.reduceat(stop, starts), tile_first)
+        width = int((tile_stop - tile_first).max())
+        tile = np.arange(n) // _TILE_ROWS
+        # the bound on the columns left out: the nearest on either side of the tile's run
+        below = np.where(tile_first > 0, means[np.maximum(tile_first - 1, 0)], -np.inf)
+        above = np.where(tile_stop < n_cols, means[np.minimum(tile_stop, n_cols - 1)], np.inf)
+        gap = np.minimum(mu - below[tile], above[tile] - mu)
+        out = np.maximum(gap - err, 0.0) ** 2 * (1 - 1e-9)
+        if width == 0:  # no row needs a column
+            k_.lo_low[rows], k_.lo_out[rows], k_.lo_up[rows], k_.lo_j[rows] = out, out, np.inf, 0
+            k_.lo_exact[rows], k_.known[rows] = False, True
+            return bound
+        n_tiles = starts.size
+        padded = rows[np.minimum(np.arange(n_tiles * _TILE_ROWS), n - 1)]
+        left = _augmented(side.sub[padded], None, right=False).reshape(n_tiles, _TILE_ROWS, -1)
+        # (tiles, width): places in mean order; a tile's places past its run are -inf in g
+        at_col = np.minimum(tile_first[:, None] + np.arange(width), n_cols - 1)
+        right = c.right_by_mean(np.float32)
+        g = np.full((n_tiles, _TILE_ROWS, width), -np.inf, dtype=np.float32)
+        for t, (c0, c1) in enumerate(zip(tile_first.tolist(), tile_stop.tolist(), strict=True)):
+            if c1 > c0:
+                np.matmul(left[t], right[:, c0:c1], out=g[t, :, : c1 - c0])
+        col_of = c.by_mean[at_col]  # (tiles, width): the columns
+        if self.band is not None:
+            lo, hi = self.band
+            tile_rows = padded.reshape(n_tiles, _TILE_ROWS)
+            meets = np.flatnonzero((col_of.max(axis=1) - tile_rows.min(axis=1) > lo)
+                                   & (col_of.min(axis=1) - tile_rows.max(axis=1) < hi))
+            if meets.size:
+                # lo < lag < hi as one unsigned comparison: 0 <= lag - lo - 1 < hi - lo - 1
+                lag = col_of[meets].astype(np.int32)[:, None, :] \
+                    - (tile_rows[meets].astype(np.int32) + (lo + 1))[:, :, None]
+                sub = g[meets]
+                np.copyto(sub, -np.inf, where=lag.view(np.uint32) < hi - lo - 1)
+                g[meets] = sub
+        g = g.reshape(n_tiles * _TILE_ROWS, width)[:n]
+        at = np.arange(n)
+        e_row = self._err_row(rows, _U32)
+        top = g.argmax(axis=1)
+        g_max = g[at, top].astype(np.float64)
+        banned = np.isinf(g_max)  # every pair of the run is a trivial match
+        g[at, top] = -np.inf
+        with np.errstate(invalid="ignore"):  # a banned row: -inf - -inf, not clear
+            clear = ~banned & (g_max - g.max(axis=1).astype(np.float64) > 2.0 * e_row)
+        j = col_of[tile, top]
+        lo_up = np.where(banned, np.inf, self.exact(rows, j))
+        low32 = np.where(banned, np.inf, np.where(
+            clear, lo_up, (side.sum_sq[rows] - 2.0 * (g_max + e_row)) / m * c.sq * (1 - 1e-12)))
+        k_.lo_up[rows], k_.lo_out[rows] = lo_up, out
+        k_.lo_low[rows] = np.minimum(low32, out)
+        k_.lo_j[rows] = j
+        k_.lo_exact[rows] = (clear & (lo_up < out)) | (banned & (out == np.inf))
+        k_.known[rows] = True
+        return min(bound, float(lo_up.min()))
+
+    def _band_meets(self, r: np.ndarray, cols: np.ndarray) -> bool:
+        """Whether some pair of rows `r` and columns `cols` lies in the band."""
+        lo, hi = self.band
+        return int(cols.max()) - int(r.min()) > lo and int(cols.min()) - int(r.max()) < hi
 
     # -------------------------------------------------------------- float64 resolution
     def _products64(self, rows: np.ndarray) -> np.ndarray:
@@ -785,25 +906,86 @@ class _MotifKernel:
             return _augmented(self.side.sub[rows], None, right=False, dtype=np.float64) \
                 @ self.c.right(np.float64)
 
-    def resolve_min(self, rows: np.ndarray) -> None:
-        """Make the minima of `rows` (known, not all banned) exact."""
-        k_, cols = self.known, self.c.cols
+    def resolve_min(self, rows: np.ndarray, bounds: np.ndarray) -> None:
+        """Make exact the minima of `rows` (known) that are at most `bounds` (one per row).
+
+        A float64 product over each block's run of columns (as in `scan_below`: those whose
+        mean allows a distance of at most the block's bound), then the pairs within float64's
+        rounding bound of each row's best re-scored exactly on the raw series (ties: the
+        smallest column). The run's minimum is the row's when it lies below every column left
+        out (``lo_out``); otherwise the row's minimum lies above its bound, and the row keeps an
+        interval.
+        """
+        side, c, k_ = self.side, self.c, self.known
+        order = np.argsort(side.mean[rows], kind="stable")
+        rows, bounds = rows[order], bounds[order]
+        mu = side.mean[rows]
+        right = c.right_by_mean(np.float64)
+        left = _augmented(side.sub[rows], None, right=False, dtype=np.float64)
         for r0 in range(0, rows.size, _BLOCK_ROWS):
-            r = rows[r0 : r0 + _BLOCK_ROWS]
-            g = self._products64(r)
-            if self.band is not None:
-                _fill_band_at(g, r, cols, self.band, -np.inf)
+            span = slice(r0, r0 + _BLOCK_ROWS)
+            r = rows[span]
+            c0, c1, out = self._run(mu[span], float(bounds[span].max()))
+            if c1 <= c0:
+                k_.lo_low[r] = np.maximum(k_.lo_low[r], out)
+                k_.lo_out[r] = out
+                continue
+            with one_blas_thread():
+                g = left[span] @ right[:, c0:c1]
+            cols = c.by_mean[c0:c1]
+            if self.band is not None and self._band_meets(r, cols):
+                lag = cols[None, :] - r[:, None]
+                np.copyto(g, -np.inf, where=(lag > self.band[0]) & (lag < self.band[1]))
             top = g.argmax(axis=1)
-            floor = g[np.arange(r.size), top] - self._err(r, top, _U64) - self._err_row(r, _U64)
+            floor = g[np.arange(r.size), top] - self._err(r, c.pos_by_mean[c0 + top], _U64) \
+                - self._err_row(r, _U64)
+            # rows all of whose pairs in the run are trivial matches: their minimum is out
+            none = np.isneginf(floor)
+            if none.any():
+                rn = r[none]
+                k_.lo_low[rn] = np.maximum(k_.lo_low[rn], out)
+                k_.lo_exact[rn], k_.lo_out[rn] = out == np.inf, out
+                if out == np.inf:
+                    k_.lo_up[rn] = np.inf
+                floor[none] = np.inf
             k, j = np.nonzero(g >= floor[:, None])
-            vals = self.exact(r[k], cols[j])
+            if k.size == 0:
+                continue
+            j = cols[j]
+            vals = self.exact(r[k], j)
             order = np.lexsort((j, vals, k))  # per row: the smallest distance, then column
             ks = k[order]
             first = order[np.concatenate(([True], ks[1:] != ks[:-1]))]  # each row's first
-            rows_first = r[k[first]]
-            k_.lo_low[rows_first] = k_.lo_up[rows_first] = vals[first]
-            k_.lo_j[rows_first] = cols[j[first]]
-            k_.lo_exact[r] = True
+            at, found, col = k[first], vals[first], j[first]
+            rf = r[at]
+            exact = found < out  # below every column left out
+            better = exact | (found < k_.lo_up[rf])
+            k_.lo_up[rf] = np.where(better, found, k_.lo_up[rf])
+            k_.lo_j[rf] = np.where(better, col, k_.lo_j[rf])
+            k_.lo_low[rf] = np.where(exact, found,
+                                     np.maximum(k_.lo_low[rf], np.minimum(found, out)))
+            k_.lo_exact[rf] = exact
+            k_.lo_out[rf] = np.where(exact, np.inf, out)
+
+    def _run(self, mu_r: np.ndarray, bound: float) -> tuple[int, int, float]:
+        """Return the run of columns ``[c0, c1)`` (in mean order) of rows of means `mu_r`.
+
+        The rows (sorted by mean) need these columns for distances of at most `bound`; `out`
+        (above `bound`) is a lower bound on their distances to the columns left out: the means'
+        bound of the nearest of them on either side.
+        """
+        c = self.c
+        err = c.moment_err + self.side.moment_err
+        means = c.mean_sorted
+        lo, hi = float(mu_r[0]), float(mu_r[-1])
+        if bound == np.inf:
+            return 0, means.size, np.inf
+        reach = math.sqrt(bound) * (1 + 1e-6) + 2.0 * err
+        c0 = int(np.searchsorted(means, lo - reach, side="left"))
+        c1 = int(np.searchsorted(means, hi + reach, side="right"))
+        gap = min(lo - float(means[c0 - 1]) if c0 > 0 else np.inf,
+                  float(means[c1]) - hi if c1 < means.size else np.inf)
+        return c0, c1, max(gap - err, 0.0) ** 2 * (1 - 1e-9)
 
     def resolve_max(self, rows: np.ndarray) -> None:
         """Make the maxima of `rows` (known) exact."""

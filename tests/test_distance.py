@@ -365,6 +365,50 @@ def test_motif_kernel_one_seed_from_a_wide_span_against_the_naive_twin(kind):
             assert ok_b[best_j[i]] and not band[0] < best_j[i] - i < band[1]
 
 
+@pytest.mark.parametrize("kind", ["walk", "levels"])
+def test_motif_kernel_runs_of_columns_give_every_pair_s_answers(kind):
+    """`scan_below` (runs of columns by mean, rows cut into tiles) and `resolve_min` over runs:
+    with a kept window met by later overlapping windows (rows whose runs fell short are
+    computed again), the same seeds, d_n and pairs as the full kernel (every pair: want_max)
+    and as the naive twin, bit for bit against the former."""
+    from smcl.distance import MotifColumns, motif_extrema
+
+    rng = np.random.default_rng(7)
+    m, length, band = 12, 500, (-40, 40)
+    if kind == "walk":  # means far apart: short runs
+        stream = np.cumsum(rng.standard_normal(2600)) * 0.3
+    else:  # a few held levels with noise: runs of one level, ties between levels
+        stream = np.repeat(rng.choice([0.0, 1.0, 1.02, 3.0], size=66), 40)[:2600]
+        stream = stream + 0.05 * rng.standard_normal(2600)
+    ok = rng.random(stream.size) < 0.8
+    b = stream[:length]
+    kept = MotifColumns(b, ok[: length - m + 1], m, band, start=0)
+    wanted = np.zeros(length - m + 1, bool)
+    wanted[200:300] = True
+    for start in (60, 120, 200, 330, 340, 800, 1700):
+        a = stream[start : start + length]
+        ok_a = ok[start : start + length - m + 1]
+        got = motif_extrema(a, ok_a, kept, start=start, wanted=wanted, all_wanted=False)
+        full, full_j, d_n, _ = motif_extrema(
+            a, ok_a, MotifColumns(b, ok[: length - m + 1], m, band, want_max=True, start=0),
+            start=start)
+        assert got[2] == d_n
+        span = np.where(wanted & ok_a, full, np.inf)
+        at = np.flatnonzero(np.isfinite(got[0]))
+        if not np.isfinite(span.min()):
+            assert at.size == 0
+            continue
+        np.testing.assert_array_equal(at, np.flatnonzero(span == span.min()))
+        np.testing.assert_array_equal(got[0][at], full[at])
+        np.testing.assert_array_equal(got[1][at], full_j[at])
+        shift = start  # the band in this pair's indices
+        naive, _ = _naive_row_minima(a, b, m, (band[0] + shift, band[1] + shift), ok_a,
+                                     ok[: length - m + 1])
+        assert d_n == pytest.approx(naive[np.isfinite(naive)].min(), rel=1e-9, abs=1e-12)
+        assert got[0][at][0] == pytest.approx(np.where(wanted, naive, np.inf).min(),
+                                              rel=1e-9, abs=1e-12)
+
+
 def test_subsequence_views_are_sliding_window_views():
     """`_windows` (the ndarray constructor on the base buffer) gives sliding_window_view's rows."""
     from numpy.lib.stride_tricks import sliding_window_view
