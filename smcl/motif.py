@@ -450,22 +450,51 @@ def _lattice_quantiles(la: _Lattice, lb: _Lattice, dims: np.ndarray, q: float) -
     dims = np.asarray(dims, dtype=np.intp)
     na, nb, nd = la.subs.shape[0], lb.subs.shape[0], dims.size
     n = na * nb
-    mu_a, s_a = la.mean[:, None, dims], la.std[:, None, dims]
-    mu_b, s_b = lb.mean[None, :, dims], lb.std[None, :, dims]
-    gap = (mu_a - mu_b) ** 2  # (na, nb, nd)
+    # (nd, na, nb): one dimension's pairs contiguous, for the partition below
+    mu_a, s_a = la.mean[:, dims].T[:, :, None], la.std[:, dims].T[:, :, None]
+    mu_b, s_b = lb.mean[:, dims].T[:, None, :], lb.std[:, dims].T[:, None, :]
+    gap = (mu_a - mu_b) ** 2
     big = np.maximum(la.big[dims], lb.big[dims])
-    slack = 1e-9 * big * big
-    low = ((gap + (s_a - s_b) ** 2) * (1 - 1e-9) - slack).reshape(n, nd)
-    high = ((gap + (s_a + s_b) ** 2) * (1 + 1e-9) + slack).reshape(n, nd)
+    slack = (1e-9 * big * big)[:, None, None]
+    low = ((gap + (s_a - s_b) ** 2) * (1 - 1e-9) - slack).reshape(nd, n)
+    high = ((gap + (s_a + s_b) ** 2) * (1 + 1e-9) + slack).reshape(nd, n)
     top = min(n, n - int(np.floor(q * (n - 1))) + 1)
-    floor = np.partition(low, n - top, axis=0)[n - top]  # (nd,): the top-th largest bound
-    p, k = np.nonzero(high >= floor)
+    floor = np.partition(low, n - top, axis=1)[:, n - top]  # (nd,): the top-th largest bound
+    k, p = np.nonzero(high >= floor[:, None])
     i, j = np.divmod(p, nb)
     dim = dims[k]
     diff = la.subs[i, dim] - lb.subs[j, dim]  # (pairs, m), as pair_quantile's last axis
-    d = np.full((n, nd), -1.0)
-    d[p, k] = (diff**2).mean(axis=1)
-    return np.quantile(d, q, axis=0)
+    return _quantile_of_top((diff**2).mean(axis=1), p, k, n, nd, q)
+
+
+def _quantile_of_top(values: np.ndarray, p: np.ndarray, k: np.ndarray, n: int, nd: int,
+                     q: float) -> np.ndarray:
+    """np.quantile(d, q, axis=0) of d (n, nd), ``d[p, k] = values`` and -1 elsewhere.
+
+    The -1 stand-ins lie below both order statistics np.quantile reads (`_lattice_quantiles`),
+    so these are found among `values` alone (sorted per column) instead of by partitioning all
+    n entries of every column; they are then combined with np.quantile's own arithmetic for the
+    linear method (numpy's ``_lerp``: the same bits, tested against np.quantile).
+    """
+    count = np.bincount(k, minlength=nd)
+    first = np.concatenate(([0], np.cumsum(count)[:-1]))
+    ordered = values[np.lexsort((values, k))]  # by column, then value
+    h = (n - 1) * q  # numpy's virtual index of the linear method
+    if h >= n - 1:  # the largest (np.quantile's index -1)
+        lo_rank = hi_rank = n - 1
+        gamma = 0.0
+    else:
+        lo_rank = math.floor(h)
+        hi_rank, gamma = lo_rank + 1, h - lo_rank
+    below = n - count  # stand-ins of each column, all below its order statistics
+    if np.any(lo_rank < below):  # not so: the general way
+        d = np.full((n, nd), -1.0)
+        d[p, k] = values
+        return np.quantile(d, q, axis=0)
+    a = ordered[first + lo_rank - below]
+    b = ordered[first + hi_rank - below]
+    diff = b - a
+    return b - diff * (1 - gamma) if gamma >= 0.5 else a + diff * gamma
 
 
 def same_instance(a: tuple[int, int], b: tuple[int, int]) -> bool:

@@ -240,6 +240,25 @@ def test_pair_quantiles_filtering_by_moments_keeps_every_bit(kind):
                                                for k in range(d)]
 
 
+def test_quantile_of_the_top_entries_is_np_quantile():
+    """d_x's quantile read from the computed entries alone: np.quantile's bits, for any q (both
+    sides of numpy's gamma = 0.5 switch), ties, and columns whose stand-ins reach the order
+    statistics (the general way)."""
+    from smcl.motif import _quantile_of_top
+
+    rng = np.random.default_rng(5)
+    for _ in range(300):
+        n, nd = int(rng.integers(2, 400)), int(rng.integers(1, 5))
+        q = float(rng.choice([rng.random(), 0.97, 0.999, 1.0, 0.5]))
+        keep = rng.random((n, nd)) < rng.random()
+        values = np.round(rng.random((n, nd)) * rng.choice([3, 1000]), int(rng.integers(0, 4)))
+        p, k = np.nonzero(keep)
+        d = np.full((n, nd), -1.0)
+        d[p, k] = values[p, k]
+        got = _quantile_of_top(values[p, k], p, k, n, nd, q)
+        assert got.tobytes() == np.quantile(d, q, axis=0).tobytes()
+
+
 def test_window_quantiles_keep_the_lattice_with_the_window(stream):
     """CMD's d_x through the windows' kept lattices: pair_quantiles of their data, twice."""
     from smcl.motif import pair_quantiles, window_quantiles
