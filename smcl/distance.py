@@ -522,7 +522,9 @@ def motif_extrema(
     single number, are needed: a row whose subsequence's mean and standard deviation are
     further from every column's than the smallest distance known (``d >= (mu_i - mu_j)^2 +
     (s_i - s_j)^2``, widened by the moments' rounding) cannot hold it and is skipped; at 0
-    nothing comes below. What was computed stays in ``columns.table``.
+    nothing comes below. A row that is computed meets only the run of columns whose means are
+    close enough to its own (``d >= (mu_i - mu_j)^2`` again; `_MotifKernel.scan_below`). What
+    was computed stays in ``columns.table``.
 
     Pairs with a flat side enter ``d_max`` through the bound ``d(i, j) <= (mu_i - mu_j)^2 +
     (s_i + s_j)^2``, taken at the extreme means: at least their exact maximum, at most
