@@ -115,6 +115,7 @@ EVENT_LEVELS = {
     "Match": "INFO",
     "Discovery": "INFO",
     "Promotion": "INFO",
+    "Growth": "INFO",
     "Eviction": "WARN",
     "FailedDiscovery": "TRACE",
 }

@@ -14,6 +14,7 @@ from smcl.events import (
     Discovery,
     Eviction,
     FailedDiscovery,
+    Growth,
     Match,
     Promotion,
 )
@@ -30,6 +31,7 @@ __all__ = [
     "Discovery",
     "Eviction",
     "FailedDiscovery",
+    "Growth",
     "InputError",
     "LearnerConfig",
     "Match",

@@ -70,6 +70,12 @@ class Concept:
         (``LearnerConfig.exemplars`` / ``exemplar_margin``). The statistics ``{c, mu, sigma, n}``
         do not use them; a concept behavior may recognise with them (``model="exemplars"``,
         docs/experiment.md). Empty when the learner keeps none (the paper's concept).
+    contexts : list of numpy.ndarray, each (L_i, len(dims))
+        Ours: the same recent instances over the concept's own dimensions with
+        ``LearnerConfig.grow_margin`` samples of context each side, for growth (`smcl.growth`).
+        Empty unless the learner grows concepts.
+    context_spans : list of (int, int)
+        Where each instance sits in its context (grown with the concept).
     """
 
     id: int
@@ -83,6 +89,8 @@ class Concept:
     born: int = 0
     constant_dims: tuple[int, ...] = ()
     exemplars: list[np.ndarray] = field(default_factory=list, repr=False)
+    contexts: list[np.ndarray] = field(default_factory=list, repr=False)
+    context_spans: list[tuple[int, int]] = field(default_factory=list, repr=False)
 
     def __post_init__(self) -> None:
         """Normalise the fields' types (so that a concept loaded from disk is the same)."""
@@ -94,6 +102,13 @@ class Concept:
         self.sigma = float(self.sigma)
         self.n = int(self.n)
         self.exemplars = [_as_rows(e) for e in self.exemplars]
+        self.contexts = [_as_rows(e) for e in self.contexts]
+        self.context_spans = [(int(a), int(b)) for a, b in self.context_spans]
+        if len(self.context_spans) != len(self.contexts):
+            raise InputError(
+                f"concept {self.id}: {len(self.contexts)} contexts but "
+                f"{len(self.context_spans)} context spans"
+            )
         if self.center.shape[1] != len(self.dims):
             raise InputError(
                 f"concept {self.id}: center has {self.center.shape[1]} columns for "
@@ -111,6 +126,22 @@ class Concept:
             return
         self.exemplars.append(_as_rows(segment, copy=True))
         del self.exemplars[:-limit]
+
+    def add_context(self, segment, span: tuple[int, int], limit: int) -> None:
+        """Keep `segment` (``(L, len(dims))``) with its instance at `span`, the newest `limit`."""
+        if limit < 1:
+            return
+        seg = _as_rows(segment, copy=True)
+        i0, i1 = int(span[0]), int(span[1])
+        if not 0 <= i0 < i1 <= seg.shape[0] or seg.shape[1] != len(self.dims):
+            raise InputError(
+                f"a context of shape {seg.shape} cannot hold an instance at {span} over "
+                f"{len(self.dims)} dims"
+            )
+        self.contexts.append(seg)
+        self.context_spans.append((i0, i1))
+        del self.contexts[:-limit]
+        del self.context_spans[:-limit]
 
     @property
     def length(self) -> int:

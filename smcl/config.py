@@ -127,6 +127,23 @@ class LearnerConfig:
         A matched instance becomes an exemplar only if its t-test p-value is at least this (the
         two instances of a discovery always do). Default 0.0: every accepted match; a higher
         level keeps only the confident ones.
+    grow : bool
+        Ours: a concept grows past its ends where its recent instances go on agreeing
+        (`smcl.growth`), so that one cut-short instance at discovery does not leave it a part of
+        its pattern for good. False: the paper's extent, fixed at discovery. docs/learner.md
+        has the measured effect.
+    grow_margin : int
+        Samples of context kept each side of each recent instance for growth, over the concept's
+        dimensions; also the most a concept grows at one match. Default 300 (15 s).
+    grow_instances : int
+        How many recent instances keep such a context. Default 16.
+    grow_min : int
+        Instances needed before a concept grows. Default 5.
+    grow_agree : float
+        Share of the kept instances that must agree at a step outwards. Default 0.5.
+    grow_tolerance : float
+        An instance agrees with the instances' consensus while its mean point-wise distance to
+        it over ŵ samples stays below this many times the concept's ``mu``. Default 2.
     hankel_window : int or None
         Length w of each Hankel column (Algorithm 1's M); None means ``l_min // 10`` (paper: 12).
     hankel_columns : int or None
@@ -207,6 +224,12 @@ class LearnerConfig:
     exemplars: int = 16
     exemplar_margin: int = 50
     exemplar_level: float = 0.0
+    grow: bool = True
+    grow_margin: int = 300
+    grow_instances: int = 16
+    grow_min: int = 5
+    grow_agree: float = 0.5
+    grow_tolerance: float = 2.0
     # --- change point discovery (RSST)
     hankel_window: int | None = None
     hankel_columns: int | None = None
@@ -366,6 +389,18 @@ class LearnerConfig:
         for name in ("exemplars", "exemplar_margin"):
             if not _is_int(getattr(self, name)) or getattr(self, name) < 0:
                 raise ConfigError(f"{name} must be an integer >= 0, got {getattr(self, name)!r}")
+        if not isinstance(self.grow, bool):
+            raise ConfigError(f"grow must be True or False, got {self.grow!r}")
+        for name in ("grow_margin", "grow_instances", "grow_min"):
+            if not _is_int(getattr(self, name)) or getattr(self, name) < 1:
+                raise ConfigError(f"{name} must be an integer >= 1, got {getattr(self, name)!r}")
+        if not (isinstance(self.grow_agree, (int, float)) and 0 < self.grow_agree <= 1):
+            raise ConfigError(f"grow_agree must be a number in (0, 1], got {self.grow_agree!r}")
+        if not (isinstance(self.grow_tolerance, (int, float)) and math.isfinite(self.grow_tolerance)
+                and self.grow_tolerance > 0):
+            raise ConfigError(
+                f"grow_tolerance must be a positive number, got {self.grow_tolerance!r}"
+            )
         if not (isinstance(self.exemplar_level, (int, float)) and 0 <= self.exemplar_level <= 1):
             raise ConfigError(
                 f"exemplar_level must be a number in [0, 1], got {self.exemplar_level!r}"

@@ -16,6 +16,7 @@ __all__ = [
     "Eviction",
     "Event",
     "FailedDiscovery",
+    "Growth",
     "Match",
     "Promotion",
 ]
@@ -125,6 +126,34 @@ class Discovery:
 
 
 @dataclass(frozen=True)
+class Growth:
+    """A concept grew past its ends where its recent instances agree (ours; `smcl.growth`).
+
+    Attributes
+    ----------
+    t, decided : int
+        Change point and decision sample of the match that let it grow.
+    concept_id : int
+        The concept.
+    memory : str
+        ``"short"`` or ``"long"``.
+    left, right : int
+        Samples added before its start and after its end.
+    length, before : int
+        Its length after and before.
+    """
+
+    t: int
+    decided: int
+    concept_id: int
+    memory: str
+    left: int
+    right: int
+    length: int
+    before: int
+
+
+@dataclass(frozen=True)
 class FailedDiscovery:
     """Motif discovery found no sensorimotor motif; the window joined W (lines 15-18).
 
@@ -166,4 +195,4 @@ class Eviction:
     item: int
 
 
-Event = ChangePointEvent | Match | Promotion | Discovery | FailedDiscovery | Eviction
+Event = ChangePointEvent | Match | Promotion | Discovery | FailedDiscovery | Eviction | Growth

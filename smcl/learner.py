@@ -45,9 +45,11 @@ from smcl.events import (
     Event,
     Eviction,
     FailedDiscovery,
+    Growth,
     Match,
     Promotion,
 )
+from smcl.growth import grow
 from smcl.matching import MatchResult, match_pattern, resample
 from smcl.memory import ConceptMemory, Window, WorkingMemory
 from smcl.motif import constrained_motif_discovery, motif_to_concept, same_instance
@@ -117,7 +119,7 @@ class ConceptLearner:
             (
                 "change_points", "windows", "matches_long", "matches_short", "ambiguous",
                 "repeats", "cmd_calls", "discoveries", "perceptual_dropped", "motor_dropped",
-                "promotions", "claimed_dropped",
+                "promotions", "claimed_dropped", "growths",
             ),
             0,
         )
@@ -258,15 +260,14 @@ class ConceptLearner:
             if sm.concept is None or _relative(lm) <= _relative(sm):
                 sm = None
         if lm.concept is not None and sm is None:  # lines 5-6
-            events.append(self._accommodate(lm, data, start, t, now, "long"))
+            events.extend(self._accommodate(lm, data, start, t, now, "long"))
             return events
         if sm is None:
             sm = match_pattern(data, self._sm.as_list(), level=c.match_level,
                                ties=c.match_ties, stretches=c.match_stretches,
                                around=self._around(), spectrum=spectrum)
         if sm.concept is not None:  # lines 8-9
-            match = self._accommodate(sm, data, start, t, now, "short")
-            events.append(match)
+            events.extend(self._accommodate(sm, data, start, t, now, "short"))
             concept = sm.concept
             if self.enabled and concept.n > c.n_min:  # lines 10-12
                 self._sm.remove(concept)
@@ -297,7 +298,8 @@ class ConceptLearner:
             return None
         return c.l_max - c.l_min, c.l_max + c.l_min
 
-    def _accommodate(self, result: MatchResult, data, start, t, now, memory) -> Match:
+    def _accommodate(self, result: MatchResult, data, start, t, now, memory) -> list[Event]:
+        """Accommodate a match (Eqs. 4-10); keep its exemplar and context; maybe grow."""
         concept, cand = result.concept, result.candidate
         occ = (start + cand.offset, start + cand.offset + cand.length)
         repeat = not self.config.count_repeats and any(
@@ -316,11 +318,37 @@ class ConceptLearner:
                     self._context(data, cand.offset, cand.offset + cand.length),
                     self.config.exemplars,
                 )
-        return Match(
+            self._keep_context(concept, data, cand.offset, cand.offset + cand.length)
+        events: list[Event] = [Match(
             t=t, decided=now, concept_id=concept.id, memory=memory, p_value=cand.p_value,
             offset=cand.offset, start=occ[0], stop=occ[1], distance=cand.distance,
             n_accepted=result.n_accepted, repeat=repeat,
-        )
+        )]
+        if not repeat and self.enabled and self.config.grow:
+            events.extend(self._grow(concept, t, now, memory))
+        return events
+
+    def _keep_context(self, concept: Concept, data: np.ndarray, i0: int, i1: int) -> None:
+        """Keep ``data[i0:i1]`` with ``grow_margin`` samples each side, on the concept's dims."""
+        c = self.config
+        if not c.grow:
+            return
+        lo, hi = max(0, i0 - c.grow_margin), min(data.shape[0], i1 + c.grow_margin)
+        concept.add_context(data[lo:hi, list(concept.dims)], (i0 - lo, i1 - lo),
+                            c.grow_instances)
+
+    def _grow(self, concept: Concept, t: int, now: int, memory: str) -> list[Event]:
+        """Grow a concept where its recent instances agree past its ends (`smcl.growth`)."""
+        c = self.config
+        before = concept.length
+        left, right = grow(concept, c.n_sensors, w_hat=c.w_hat, tolerance=c.grow_tolerance,
+                           agree=c.grow_agree, margin=c.grow_margin, l_max=c.l_max,
+                           min_instances=c.grow_min)
+        if not (left or right):
+            return []
+        self.stats["growths"] += 1
+        return [Growth(t=t, decided=now, concept_id=concept.id, memory=memory, left=left,
+                       right=right, length=concept.length, before=before)]
 
     def _context(self, data: np.ndarray, i0: int, i1: int) -> np.ndarray:
         """Return ``data[i0:i1]`` with ``exemplar_margin`` samples each side, within `data`."""
@@ -353,6 +381,8 @@ class ConceptLearner:
                                      c.exemplars)
                 concept.add_exemplar(self._context(partner.data, motif.j0, motif.j1),
                                      c.exemplars)
+                self._keep_context(concept, window.data, motif.i0, motif.i1)
+                self._keep_context(concept, partner.data, motif.j0, motif.j1)
                 self._next_id += 1
                 evicted = self._sm.add(concept)
                 self.stats["discoveries"] += 1

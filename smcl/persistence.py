@@ -4,7 +4,8 @@ The file is a NumPy ``.npz`` archive read with ``allow_pickle=False`` (so loadin
 code): one JSON header (``__smcl__``) naming the format, its version, the learner configuration
 the concepts were learned under and every concept's scalar fields, plus one array per concept
 array field (a field that is a list of arrays, such as ``exemplars``, one array per item, named
-``name.0``, ``name.1``, ...). Version 2 added such lists; version 1 files load as before.
+``name.0``, ``name.1``, ...). Version 2 added such lists, version 3 a concept's growth contexts
+(``contexts``, ``context_spans``); older files load as before, their concepts without contexts.
 Writes are atomic: the archive is written to a temporary file in the same folder, flushed to
 disk, then renamed over the target, so a crash mid-write leaves the old file whole.
 
@@ -28,7 +29,7 @@ import numpy as np
 from smcl.errors import SmclError
 
 FORMAT = "smcl-concepts"
-VERSION = 2
+VERSION = 3
 _HEADER = "__smcl__"
 
 

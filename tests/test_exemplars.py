@@ -146,7 +146,7 @@ def test_exemplars_survive_a_save_and_load(tmp_path, learned):
     _, learner = learned
     path = save_concepts(tmp_path / "lm.npz", learner.long_term, config=learner.config)
     back, header = load_concepts(path)
-    assert header["version"] == 2
+    assert header["version"] == 3
     for a, b in zip(learner.long_term, back, strict=True):
         assert len(a.exemplars) == len(b.exemplars) > 0
         for x, y in zip(a.exemplars, b.exemplars, strict=True):

@@ -7,7 +7,7 @@ from smcl import ConceptLearner, LearnerConfig
 from smcl.concept import Concept
 from smcl.datasets.motifs import planted_motifs
 from smcl.errors import ConfigError, InputError
-from smcl.events import ChangePointEvent, Discovery, Match, Promotion
+from smcl.events import ChangePointEvent, Discovery, Growth, Match, Promotion
 
 L_MIN = 40
 
@@ -70,11 +70,14 @@ def test_events_tell_the_story_and_decisions_lag_by_l_max(learned):
             assert e.t <= e.decided <= e.t + lag
         else:
             assert e.decided >= e.t + learner.config.l_max - 1
-    matches = [e for e in events if isinstance(e, Match) and not e.repeat]
     ids = {c.id: c for c in learner.long_term + learner.short_term}
-    for e in matches:
-        if e.concept_id in ids:
-            assert (e.start, e.stop) in ids[e.concept_id].occurrences
+    for i, e in enumerate(events):
+        if isinstance(e, Match) and not e.repeat and e.concept_id in ids:
+            # a concept that grew later moved the ends of the instances it held then
+            later = [g for g in events[i + 1:] if isinstance(g, Growth)
+                     and g.concept_id == e.concept_id]
+            left, right = sum(g.left for g in later), sum(g.right for g in later)
+            assert (max(0, e.start - left), e.stop + right) in ids[e.concept_id].occurrences
             assert 0 <= e.p_value <= 1 and e.memory in ("long", "short")
     assert learner.t == len(stream.X)
     assert all(len(w.data) == 2 * learner.config.l_max for w in learner.working_memory)
