@@ -23,19 +23,28 @@ and the behaviors get nothing but the sensorimotor vector.
 
 from __future__ import annotations
 
+import argparse
 import copy
 import json
 import math
 import os
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from app.behaviors import Avoid, Wander
-from app.scoring import TYPES, Recognition, categorise, interactions, most_active, score_concept
+from app.scoring import (
+    CORNER_STEPS,
+    TYPES,
+    Recognition,
+    categorise,
+    interactions,
+    most_active,
+    score_concept,
+)
 from app.session import Session
 from app.world import WorldConfig
 from smcl.concept_behavior import MODELS, TRIGGERS, ConceptBehavior, ConceptBehaviorConfig
@@ -80,6 +89,9 @@ class ExperimentConfig:
         matches accommodate them and add exemplars the concept behaviors then use. False
         (default): the concepts stay as learned. Issue #4 reads the paper's evaluation sessions
         as the disabled learner; the paper's "only the concepts acting" as none at all.
+    corner_steps : int
+        Scoring only: how many steps at a corner make a stretch a corner's (`app.scoring`,
+        corner passages; default 20 = 1 s). 0 is the reading before: every step its own type.
     save_dir : str or None
         Where to write one rerun recording per session (``session-NN.rrd``); None: none.
     workers : int
@@ -97,6 +109,7 @@ class ExperimentConfig:
     memory: str = "blocks"
     merge_partials: bool = False
     adapt: bool = False
+    corner_steps: int = CORNER_STEPS
     save_dir: str | None = None
     workers: int = field(default_factory=lambda: max(1, min(2, os.cpu_count() or 1)))
     learner: LearnerConfig = field(default_factory=LearnerConfig)
@@ -120,6 +133,9 @@ class ExperimentConfig:
             raise ConfigError(
                 f"learn_minutes must be a positive number or None, got {self.learn_minutes!r}"
             )
+        if (isinstance(self.corner_steps, bool) or not isinstance(self.corner_steps, int)
+                or self.corner_steps < 0):
+            raise ConfigError(f"corner_steps must be an integer >= 0, got {self.corner_steps!r}")
         if self.memory not in MEMORY_MODES:
             raise ConfigError(f"memory must be one of {MEMORY_MODES}, got {self.memory!r}")
 
@@ -263,20 +279,22 @@ def _learn(cfg: ExperimentConfig, session: int, learner: ConceptLearner | None =
             summary = s.run(minutes=cfg.learning_minutes)
     finally:
         recording.close()
-    return learner, truth, summary, score_long_term(learner, truth)
+    return learner, truth, summary, score_long_term(learner, truth, cfg.corner_steps)
 
 
-def score_long_term(learner: ConceptLearner, truth: TruthLog) -> list:
+def score_long_term(learner: ConceptLearner, truth: TruthLog,
+                    corner_steps: int = CORNER_STEPS) -> list:
     """Label and categorise the learner's long-term concepts against the truth of its stream."""
-    return score_concepts(learner.long_term, truth)
+    return score_concepts(learner.long_term, truth, corner_steps)
 
 
-def score_concepts(concepts, truth: TruthLog) -> list:
+def score_concepts(concepts, truth: TruthLog, corner_steps: int = CORNER_STEPS) -> list:
     """Label and categorise concepts against the truth of the stream they were learned from."""
     kinds, in_range = truth.kinds, truth.in_range
-    inters = interactions(kinds, truth.things, in_range)
+    inters = interactions(kinds, truth.things, in_range, corner_steps=corner_steps)
     return categorise([
-        score_concept(c.id, c.occurrences, kinds, in_range, inters, n=c.n, length=c.length)
+        score_concept(c.id, c.occurrences, kinds, in_range, inters, n=c.n, length=c.length,
+                      corner_steps=corner_steps)
         for c in concepts
     ])
 
@@ -307,7 +325,7 @@ def _outcome(cfg: ExperimentConfig, session: int, learner: ConceptLearner, truth
         lc = cfg.learner
         concepts, merged = merge_subsumed(raw, n_dims=lc.n_dims, level=lc.match_level,
                                           stretches=lc.match_stretches)
-    used = score_concepts(concepts, truth) if merged else scores
+    used = score_concepts(concepts, truth, cfg.corner_steps) if merged else scores
     return Learned(session, concepts, used, raw, scores, merged, summary)
 
 
@@ -379,6 +397,7 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
             results = pool.map(_learn_block_start, [(cfg, s) for s in learning])
         else:
             results = _learn_chain(cfg, learning)
+        jobs, futures = [], []
         for outcome in results:
             session = outcome.session
             learned[session] = outcome
@@ -392,16 +411,17 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
                 save_concepts(os.path.join(save_concepts_dir, f"session-{session:02d}.npz"),
                               outcome.raw_concepts, config=cfg.learner,
                               extra={"session": session, "seed": cfg.seed})
-        jobs = []
-        for session in range(1, cfg.sessions + 1):
-            if session in learned:
-                continue
-            block = learned[cfg.block_of(session)]
-            concepts, scores = block.concepts, block.scores
-            labels = {f"concept-{s.id}": s.label for s in scores}
-            categories = {f"concept-{s.id}": s.category for s in scores}
-            jobs.append((cfg, session, concepts, labels, categories))
-        evals = pool.map(_evaluate, jobs) if pool is not None else map(_evaluate, jobs)
+            # the block's evaluation sessions can start now, while the next block learns
+            labels = {f"concept-{s.id}": s.label for s in outcome.scores}
+            categories = {f"concept-{s.id}": s.category for s in outcome.scores}
+            block = [(cfg, e, outcome.concepts, labels, categories)
+                     for e in range(session + 1, min(session + cfg.learn_every, cfg.sessions + 1))]
+            if pool is not None:
+                futures += [pool.submit(_evaluate, job) for job in block]
+            else:
+                jobs += block
+        evals = (f.result() for f in as_completed(futures)) if pool is not None else map(
+            _evaluate, jobs)
         recognition, per_block = Recognition(), {}
         partial_over_full = contested = 0
         for r in evals:
@@ -416,29 +436,7 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
     finally:
         if pool is not None:
             pool.shutdown()
-    rows = []
-    for session in learning:
-        outcome = learned[session]
-        cats = [s.category for s in outcome.scores]
-        raw_cats = [s.category for s in outcome.raw_scores]
-        basics = {s.label for s in outcome.scores if s.category == "basic"} & set(TYPES)
-        rows.append({
-            "session": session,
-            "basic_learned": len(basics),
-            "basic_types": sorted(basics),
-            "partial": cats.count("partial"),
-            "extra": cats.count("extra"),
-            "duplicate": cats.count("duplicate"),
-            "unlabelled": cats.count("unlabelled"),
-            "partial_before_merge": raw_cats.count("partial"),
-            "merged": {str(k): v for k, v in sorted(outcome.merged.items())},
-            "concepts": [
-                {"id": s.id, "label": s.label, "category": s.category, "purity": s.purity,
-                 "coverage": s.coverage, "kind": c.kind, "n": c.n, "length": c.length,
-                 "dims": list(c.dims)}
-                for s, c in zip(outcome.scores, outcome.concepts, strict=True)
-            ],
-        })
+    rows = learning_rows(cfg, learned)
     rec = recognition.as_dict()
     rec["per_block"] = {str(b): t.as_dict()["accuracy"] for b, t in sorted(per_block.items())}
     return {
@@ -450,7 +448,8 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
                      "trigger": cfg.behavior.trigger, "track_length": cfg.behavior.track_length,
                      "scale_quantile": cfg.learner.scale_quantile, "model": cfg.behavior.model,
                      "exemplars": cfg.learner.exemplars,
-                     "exemplar_margin": cfg.learner.exemplar_margin, "workers": cfg.workers},
+                     "exemplar_margin": cfg.learner.exemplar_margin, "grow": cfg.learner.grow,
+                     "corner_steps": cfg.corner_steps, "workers": cfg.workers},
         "learning_sessions": rows,
         "recognition": rec,
         "partial_over_full": {"steps": partial_over_full, "contested_steps": contested,
@@ -459,6 +458,47 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
         "sim_seconds": sim_seconds,
         "wall_seconds": time.perf_counter() - t0,
     }
+
+
+def learning_rows(cfg: ExperimentConfig, learned: dict) -> list[dict]:
+    """One table row per learning session (`Learned` by session number).
+
+    ``basic_learned`` counts the types whose basic concept the long-term memory holds after the
+    session; ``partial``, ``extra``, ``duplicate`` count the concepts the session added to it (with
+    ``memory="lifelong"`` the memory keeps what earlier sessions learned, and each concept is
+    counted once, in the session that learned it; ``held`` counts the whole memory).
+    """
+    rows = []
+    held: set[int] = set()  # lifelong: the concepts earlier learning sessions left
+    for session in cfg.learning_sessions:
+        outcome = learned[session]
+        if cfg.memory == "blocks":
+            held = set()
+        new = [s.id not in held for s in outcome.scores]
+        cats = [s.category for s, fresh in zip(outcome.scores, new, strict=True) if fresh]
+        raw_cats = [s.category for s in outcome.raw_scores if s.id not in held]
+        basics = {s.label for s in outcome.scores if s.category == "basic"} & set(TYPES)
+        all_cats = [s.category for s in outcome.scores]
+        rows.append({
+            "session": session,
+            "basic_learned": len(basics),
+            "basic_types": sorted(basics),
+            "partial": cats.count("partial"),
+            "extra": cats.count("extra"),
+            "duplicate": cats.count("duplicate"),
+            "unlabelled": cats.count("unlabelled"),
+            "partial_before_merge": raw_cats.count("partial"),
+            "held": {k: all_cats.count(k) for k in ("basic", "partial", "extra", "duplicate")},
+            "merged": {str(k): v for k, v in sorted(outcome.merged.items())},
+            "concepts": [
+                {"id": s.id, "label": s.label, "category": s.category, "purity": s.purity,
+                 "coverage": s.coverage, "kind": c.kind, "n": c.n, "length": c.length,
+                 "dims": list(c.dims), "new": fresh}
+                for s, c, fresh in zip(outcome.scores, outcome.concepts, new, strict=True)
+            ],
+        })
+        held |= {s.id for s in outcome.raw_scores}
+    return rows
 
 
 def _learn_block_start(args) -> Learned:
@@ -490,8 +530,8 @@ def format_table(result: dict) -> str:
         f"track length: {p.get('track_length')}, model: {p.get('model')}, exemplars: "
         f"{p.get('exemplars')} (margin {p.get('exemplar_margin')}), horizon: {p['horizon']}, "
         f"CMD d_x quantile: {p.get('scale_quantile')}, merge partials: {p['merge_partials']}, "
-        f"adapt: {p.get('adapt', False)}, "
-        f"seed {p['seed']})",
+        f"adapt: {p.get('adapt', False)}, grow: {p.get('grow', False)}, "
+        f"corner steps: {p.get('corner_steps', 0)}, seed {p['seed']})",
         "",
         f"{'learning session':>16} {'basic (of 4)':>13} {'extra':>6} {'partial':>8} "
         f"{'(unmerged)':>10} {'duplicate':>10} {'types learned'}",
@@ -586,6 +626,12 @@ def add_arguments(parser) -> None:
                         help="time constant (steps) of a concept behavior's prediction error; "
                              "0 = the paper's mean since the replay started (default 1 with "
                              "track; 40 measured best with start_match)")
+    parser.add_argument("--grow", action=argparse.BooleanOptionalAction, default=d.learner.grow,
+                        help="concepts grow past their ends where their instances agree "
+                             "(smcl.growth); --no-grow: the paper's extent, fixed at discovery")
+    parser.add_argument("--corner-steps", type=int, default=d.corner_steps,
+                        help="scoring: steps at a corner that make a stretch a corner's "
+                             "(0 = every step its own type, the reading before)")
     parser.add_argument("--merge-partials", action="store_true",
                         help="fold concepts that are part of a longer one into it before "
                              "evaluation (smcl.subsumption)")
@@ -611,11 +657,12 @@ def config_from_args(args) -> ExperimentConfig:
                             minutes=args.minutes, learn_minutes=args.learn_minutes,
                             seed=args.seed, memory=args.memory,
                             merge_partials=args.merge_partials, adapt=args.adapt,
-                            behavior=behavior,
+                            corner_steps=args.corner_steps, behavior=behavior,
                             save_dir=args.save_dir,
                             learner=LearnerConfig(l_min=args.l_min, scale_quantile=args.quantile,
                                                   exemplars=args.exemplars,
-                                                  exemplar_margin=args.exemplar_margin),
+                                                  exemplar_margin=args.exemplar_margin,
+                                                  grow=args.grow),
                             **kwargs)
 
 

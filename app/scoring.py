@@ -10,9 +10,20 @@ interaction
     A maximal run of steps during which one and the same thing (an object, a wall, a corner) is
     the nearest thing and lies within sensing range. Runs of the same thing separated by fewer
     than ``merge_gap`` steps out of range are one interaction.
+corner passage (``corner_steps`` > 0, the default)
+    The ground truth calls a step "corner" only while the body is within 5 cm of two walls, about
+    27 steps of a turn that Avoid makes between following one wall and following the next. So a
+    run is typed "corner" when at least ``corner_steps`` (1 s) of it are at a corner, as the
+    world's encounter statistics type an encounter, else by its majority type (its corner steps
+    counted as wall); contiguous runs along two walls that hold that many corner steps between
+    them are one interaction, the corner passage, as they are one Avoid encounter. With ``corner_steps=0`` (the reading before) a run takes the type of its
+    first step and nothing merges.
 label of a concept
     The majority type over all in-range steps of all its occurrences. ``purity`` is that type's
     share; a concept none of whose occurrences ever has a thing in range is labelled ``none``.
+    With ``corner_steps`` > 0 an occurrence with at least that many corner steps votes "corner"
+    with all its in-range steps (it lived through the turn), and the corner steps of any other
+    occurrence vote "wall".
 coverage of an occurrence
     The share of the interaction it overlaps most that it covers. An occurrence *spans* the
     interactions of which it covers at least ``span_cover`` each.
@@ -37,6 +48,7 @@ import numpy as np
 
 TYPES = ("cylinder", "cube", "wall", "corner")
 NONE = "none"
+CORNER_STEPS = 20  # 1 s at 20 Hz: how long a stretch must be at a corner to be a corner's
 
 
 @dataclass(frozen=True)
@@ -55,7 +67,7 @@ class Interaction:
 
 
 def interactions(kinds: Sequence[str], things: Sequence[int], in_range: Sequence[bool], *,
-                 merge_gap: int = 10) -> list[Interaction]:
+                 merge_gap: int = 10, corner_steps: int = CORNER_STEPS) -> list[Interaction]:
     """Cut a session's ground truth into interactions.
 
     Parameters
@@ -68,6 +80,10 @@ def interactions(kinds: Sequence[str], things: Sequence[int], in_range: Sequence
         Whether the nearest thing is within sensing range at each step.
     merge_gap : int
         Runs of the same thing separated by fewer out-of-range steps than this are merged.
+    corner_steps : int
+        Corner passages (module docstring): a run with at least this many corner steps is a
+        corner, and contiguous runs along two walls with that many between them merge. 0: a run
+        takes its first step's type and runs of different things never merge.
 
     Returns
     -------
@@ -95,7 +111,42 @@ def interactions(kinds: Sequence[str], things: Sequence[int], in_range: Sequence
             prev = out.pop()
             start = prev.start
         out.append(Interaction(start, t, kinds[start], thing))
+    if corner_steps > 0:
+        out = _corner_passages(out, kinds, merge_gap, corner_steps)
     return out
+
+
+def _corner_passages(runs: list[Interaction], kinds: Sequence[str], merge_gap: int,
+                     corner_steps: int) -> list[Interaction]:
+    """Merge wall runs that meet at a corner into passages, then type every run."""
+    def corners(r: Interaction) -> int:
+        return sum(k == "corner" for k in kinds[r.start:r.stop])
+
+    def walls(r: Interaction) -> bool:
+        return all(k in ("wall", "corner") for k in kinds[r.start:r.stop] if k != NONE)
+
+    merged: list[Interaction] = []
+    for r in runs:
+        prev = merged[-1] if merged else None
+        if (prev is not None and r.start - prev.stop < merge_gap and walls(prev) and walls(r)
+                and corners(prev) + corners(r) >= corner_steps):
+            merged[-1] = Interaction(prev.start, r.stop, "corner", prev.thing)
+        else:
+            merged.append(r)
+    out = []
+    for r in merged:
+        votes = Counter(k for k in kinds[r.start:r.stop] if k != NONE)
+        kind = "corner" if votes["corner"] >= corner_steps else _majority(votes, "wall")
+        out.append(Interaction(r.start, r.stop, kind, r.thing))
+    return out
+
+
+def _majority(votes: Counter, corner_as: str) -> str:
+    """The most frequent type, a corner's steps counted as `corner_as`."""
+    merged = Counter()
+    for k, v in votes.items():
+        merged[corner_as if k == "corner" else k] += v
+    return merged.most_common(1)[0][0]
 
 
 @dataclass(frozen=True)
@@ -118,16 +169,25 @@ def _overlap(a0: int, a1: int, b0: int, b1: int) -> int:
 
 def score_concept(cid: int, occurrences: Iterable[tuple[int, int]], kinds: Sequence[str],
                   in_range: Sequence[bool], inters: Sequence[Interaction], *, n: int = 0,
-                  length: int = 0, span_cover: float = 0.5) -> ConceptScore:
-    """Label one concept and measure its coverage of interactions (category set later)."""
+                  length: int = 0, span_cover: float = 0.5,
+                  corner_steps: int = CORNER_STEPS) -> ConceptScore:
+    """Label one concept and measure its coverage of interactions (category set later).
+
+    `corner_steps` as in `interactions` (pass the same): an occurrence with at least that many
+    corner steps votes "corner" with all its in-range steps, any other's corner steps vote
+    "wall"; 0 counts every step as its own type.
+    """
     votes: Counter[str] = Counter()
     coverages, spans = [], []
     starts = np.array([i.start for i in inters], dtype=int)
     for start, stop in occurrences:
         start, stop = max(0, int(start)), min(len(kinds), int(stop))
-        for t in range(start, stop):
-            if in_range[t]:
-                votes[kinds[t]] += 1
+        own = Counter(kinds[t] for t in range(start, stop) if in_range[t])
+        if corner_steps > 0 and own["corner"] >= corner_steps:
+            own = Counter(corner=sum(own.values()))
+        elif corner_steps > 0 and own["corner"]:
+            own["wall"] += own.pop("corner")
+        votes.update(own)
         # only interactions that can overlap [start, stop)
         lo = max(0, int(np.searchsorted(starts, start, side="right")) - 1)
         best, spanned = 0.0, 0

@@ -1,6 +1,7 @@
 import copy
 import json
 import sys
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -176,3 +177,29 @@ def test_adapting_evaluation_sessions_accommodate_a_copy_of_the_concepts(learned
     out = experiment._evaluate((cfg, 2, concepts, labels, {}))
     assert out["tally"].samples > 0
     assert [(c.n, len(c.exemplars)) for c in concepts] == before
+
+
+def test_lifelong_rows_count_each_concept_in_the_session_that_learned_it():
+    from app.scoring import ConceptScore
+
+    def outcome(session, cats):
+        scores = [ConceptScore(i, label, 1.0, 0.8, 1.0, 4, 200, cat)
+                  for i, (label, cat) in cats.items()]
+        concepts = [SimpleNamespace(kind="sensorimotor", n=4, length=200, dims=(2, 9))
+                    for _ in scores]
+        return experiment.Learned(session, concepts, scores, concepts, scores, {}, {})
+
+    learned = {
+        1: outcome(1, {0: ("cube", "basic"), 1: ("wall", "partial")}),
+        11: outcome(11, {0: ("cube", "basic"), 1: ("wall", "partial"), 2: ("wall", "basic"),
+                         3: ("cylinder", "partial")}),
+    }
+    cfg = ExperimentConfig(sessions=20, memory="lifelong", workers=1)
+    rows = experiment.learning_rows(cfg, learned)
+    assert [r["basic_learned"] for r in rows] == [1, 2]      # types held after the session
+    assert [r["partial"] for r in rows] == [1, 1]            # wall in 1, cylinder in 11
+    assert rows[1]["held"] == {"basic": 2, "partial": 2, "extra": 0, "duplicate": 0}
+    assert [c["new"] for c in rows[1]["concepts"]] == [False, False, True, True]
+    blocks = experiment.learning_rows(ExperimentConfig(sessions=20, workers=1), learned)
+    assert [r["partial"] for r in blocks] == [1, 2]           # a fresh learner: all new
+

@@ -70,3 +70,46 @@ def test_recognition_tally_and_most_active():
     assert r.samples == 3 and r.accuracy == pytest.approx(2 / 3)
     assert r.as_dict()["confusion"] == {"cube": {"cube": 1}, "wall": {"cube": 1, "wall": 1}}
     assert Recognition().accuracy is None
+
+
+def corner_passage_truth():
+    """Wall 100 followed to a corner, the turn (30 steps at the corner), then wall 101."""
+    kinds, things, rng = truth_of(
+        [(100, 230, "wall", 100), (230, 245, "corner", 100), (245, 260, "corner", 101),
+         (260, 400, "wall", 101), (600, 800, "wall", 102)],
+        1000,
+    )
+    return kinds, things, rng
+
+
+def test_a_corner_passage_is_one_interaction():
+    kinds, things, rng = corner_passage_truth()
+    inters = interactions(kinds, things, rng)
+    assert [(i.start, i.stop, i.kind) for i in inters] == [(100, 400, "corner"), (600, 800, "wall")]
+    # the reading before: each wall its own interaction, typed by its first step
+    old = interactions(kinds, things, rng, corner_steps=0)
+    assert [(i.start, i.stop, i.kind) for i in old] == [
+        (100, 245, "wall"), (245, 400, "corner"), (600, 800, "wall")
+    ]
+    # too few corner steps between two walls: a brush, not a turn; the walls stay apart
+    kinds2 = list(kinds)
+    kinds2[236:260] = ["wall"] * 24
+    brush = interactions(kinds2, things, rng)
+    assert [(i.kind, i.start) for i in brush] == [("wall", 100), ("wall", 245), ("wall", 600)]
+
+
+def test_a_concept_that_lives_through_the_turn_is_a_corner():
+    kinds, things, rng = corner_passage_truth()
+    inters = interactions(kinds, things, rng)
+    turn = score_concept(1, [(150, 380)], kinds, rng, inters, n=3)   # 30 corner steps of 230
+    assert turn.label == "corner" and turn.purity == 1.0
+    assert turn.coverage == pytest.approx(230 / 300) and turn.spans == 1
+    # an instance that sees only the last few corner steps votes wall with all of them
+    after = score_concept(2, [(250, 400), (600, 750)], kinds, rng, inters, n=2)
+    assert after.label == "wall" and after.purity == 1.0
+    # by the step majority (corner_steps=0) the turn is a wall concept spanning two walls
+    old_inters = interactions(kinds, things, rng, corner_steps=0)
+    old = score_concept(1, [(150, 380)], kinds, rng, old_inters, n=3, corner_steps=0)
+    assert old.label == "wall" and old.spans == 2
+    cats = {c.id: c.category for c in categorise([turn, after])}
+    assert cats == {1: "basic", 2: "basic"}
