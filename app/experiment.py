@@ -5,13 +5,16 @@ the learner is enabled in sessions 1, 11, 21, 31 and 41, and only the learned co
 other 45. The paper does not give a session length (we default to 10 simulated minutes) nor say
 whether long-term memory persists across learning sessions; ``memory`` chooses:
 
-``"blocks"`` (default)
-    Every learning session starts a block of ``learn_every`` sessions with a fresh learner; its
-    long-term concepts serve the evaluation sessions of its block. This is what the paper's
-    per-learning-session table measures (each session learned the four concepts).
-``"lifelong"``
+``"lifelong"`` (default)
     One learner carries its memories through all learning sessions; each block is evaluated with
-    the long-term memory as it stands after its learning session.
+    the long-term memory as it stands after its learning session. The paper's wording: the
+    learner "was activated (by setting its enable port to one) only once every ten sessions",
+    one robot whose learner is switched on and off. Each concept is counted in the table row of
+    the session that learned it; ``basic_learned`` counts the basic concepts the memory holds.
+``"blocks"``
+    Every learning session starts a block of ``learn_every`` sessions with a fresh learner; its
+    long-term concepts serve the evaluation sessions of its block: each row then measures one
+    session's learning from nothing.
 
 In learning sessions the robot runs Avoid and Wander only, so that what it learns from is the
 fixed behaviors' interaction; in evaluation sessions every long-term concept also runs as a
@@ -106,7 +109,7 @@ class ExperimentConfig:
     minutes: float = 10.0
     learn_minutes: float | None = None
     seed: int = 0
-    memory: str = "blocks"
+    memory: str = "lifelong"
     merge_partials: bool = False
     adapt: bool = False
     corner_steps: int = CORNER_STEPS

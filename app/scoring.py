@@ -16,8 +16,9 @@ corner passage (``corner_steps`` > 0, the default)
     run is typed "corner" when at least ``corner_steps`` (1 s) of it are at a corner, as the
     world's encounter statistics type an encounter, else by its majority type (its corner steps
     counted as wall); contiguous runs along two walls that hold that many corner steps between
-    them are one interaction, the corner passage, as they are one Avoid encounter. With ``corner_steps=0`` (the reading before) a run takes the type of its
-    first step and nothing merges.
+    them are one interaction, the corner passage, as they are one Avoid encounter. With
+    ``corner_steps=0`` (the reading before) a run takes the type of its first step and nothing
+    merges.
 label of a concept
     The majority type over all in-range steps of all its occurrences. ``purity`` is that type's
     share; a concept none of whose occurrences ever has a thing in range is labelled ``none``.
@@ -142,7 +143,7 @@ def _corner_passages(runs: list[Interaction], kinds: Sequence[str], merge_gap: i
 
 
 def _majority(votes: Counter, corner_as: str) -> str:
-    """The most frequent type, a corner's steps counted as `corner_as`."""
+    """Return the most frequent type, a corner's steps counted as `corner_as`."""
     merged = Counter()
     for k, v in votes.items():
         merged[corner_as if k == "corner" else k] += v

@@ -200,6 +200,7 @@ def test_lifelong_rows_count_each_concept_in_the_session_that_learned_it():
     assert [r["partial"] for r in rows] == [1, 1]            # wall in 1, cylinder in 11
     assert rows[1]["held"] == {"basic": 2, "partial": 2, "extra": 0, "duplicate": 0}
     assert [c["new"] for c in rows[1]["concepts"]] == [False, False, True, True]
-    blocks = experiment.learning_rows(ExperimentConfig(sessions=20, workers=1), learned)
+    blocks = experiment.learning_rows(ExperimentConfig(sessions=20, memory="blocks", workers=1),
+                                      learned)
     assert [r["partial"] for r in blocks] == [1, 2]           # a fresh learner: all new
 

@@ -169,7 +169,8 @@ def test_several_centers_slide_as_each_one_alone():
 
 
 def test_a_shared_spectrum_matches_as_one_built_per_memory():
-    """`match_pattern` over a spectrum built once for two memories: the same results, bit for bit."""
+    """`match_pattern` over a spectrum built once for two memories: the same results, bit for
+    bit."""
     from smcl.distance import _WindowSpectrum
 
     rng = np.random.default_rng(11)
