@@ -90,11 +90,11 @@ def side_extent(contexts, spans, sensor_cols, *, side: str, w_hat: int, toleranc
     if have.sum(axis=0)[0] < agree * n:
         return empty
     reach = int(np.flatnonzero(have.sum(axis=0) >= agree * n)[-1]) + 1  # enough of them there
+    if reach < w_hat:
+        return empty
     seqs, have = seqs[:, :reach], have[:, :reach]
     consensus = _median(seqs, have)                         # (reach, dims)
     d = np.where(have, np.nansum((seqs - consensus) ** 2, axis=2), np.inf)  # point-wise
-    if reach < w_hat:
-        return empty
     c = np.cumsum(np.concatenate([np.zeros((n, 1)), d], axis=1), axis=1)
     with np.errstate(invalid="ignore"):
         frontier = (c[:, w_hat:] - c[:, :-w_hat]) / w_hat  # (n, reach - w_hat + 1)
