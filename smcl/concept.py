@@ -76,6 +76,8 @@ class Concept:
         Empty unless the learner grows concepts.
     context_spans : list of (int, int)
         Where each instance sits in its context (grown with the concept).
+    found_length : int
+        The length the concept was found with (growth is capped by it); 0 when unknown.
     """
 
     id: int
@@ -91,6 +93,7 @@ class Concept:
     exemplars: list[np.ndarray] = field(default_factory=list, repr=False)
     contexts: list[np.ndarray] = field(default_factory=list, repr=False)
     context_spans: list[tuple[int, int]] = field(default_factory=list, repr=False)
+    found_length: int = 0
 
     def __post_init__(self) -> None:
         """Normalise the fields' types (so that a concept loaded from disk is the same)."""
@@ -101,6 +104,7 @@ class Concept:
         self.mu = float(self.mu)
         self.sigma = float(self.sigma)
         self.n = int(self.n)
+        self.found_length = int(self.found_length)
         self.exemplars = [_as_rows(e) for e in self.exemplars]
         self.contexts = [_as_rows(e) for e in self.contexts]
         self.context_spans = [(int(a), int(b)) for a, b in self.context_spans]
@@ -206,6 +210,7 @@ class Concept:
             occurrences=list(occurrences),
             born=born,
             constant_dims=constant_dims,
+            found_length=len(x),
         )
 
     def accommodate(self, instance, occurrence: tuple[int, int] | None = None) -> Accommodation:

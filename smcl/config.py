@@ -141,6 +141,10 @@ class LearnerConfig:
         Instances needed before a concept grows. Default 5.
     grow_agree : float
         Share of the kept instances that must agree at a step outwards. Default 0.5.
+    grow_cap : float or None
+        A concept grows to at most this many times the length it was found with. Default 2:
+        without it, concepts grew across two back-to-back encounters (docs/learner.md). None:
+        only ``l_max`` bounds it.
     grow_tolerance : float
         An instance agrees with the instances' consensus while its mean point-wise distance to
         it over ŵ samples stays below this many times the concept's ``mu``. Default 2.
@@ -230,6 +234,7 @@ class LearnerConfig:
     grow_min: int = 5
     grow_agree: float = 0.5
     grow_tolerance: float = 2.0
+    grow_cap: float | None = 2.0
     # --- change point discovery (RSST)
     hankel_window: int | None = None
     hankel_columns: int | None = None
@@ -394,6 +399,10 @@ class LearnerConfig:
         for name in ("grow_margin", "grow_instances", "grow_min"):
             if not _is_int(getattr(self, name)) or getattr(self, name) < 1:
                 raise ConfigError(f"{name} must be an integer >= 1, got {getattr(self, name)!r}")
+        if self.grow_cap is not None and not (
+                isinstance(self.grow_cap, (int, float)) and not isinstance(self.grow_cap, bool)
+                and math.isfinite(self.grow_cap) and self.grow_cap >= 1):
+            raise ConfigError(f"grow_cap must be a number >= 1 or None, got {self.grow_cap!r}")
         if not (isinstance(self.grow_agree, (int, float)) and 0 < self.grow_agree <= 1):
             raise ConfigError(f"grow_agree must be a number in (0, 1], got {self.grow_agree!r}")
         if not (isinstance(self.grow_tolerance, (int, float)) and math.isfinite(self.grow_tolerance)

@@ -20,7 +20,10 @@ in the paper's words. Growth lets the evidence of later instances decide the ext
    the consensus's sensors no longer change.
 4. The concept takes the consensus over the extension: ``center`` grows, ``mu`` and ``sigma``
    take the extension's distances in (below), every occurrence and every kept span grows by as
-   much, and the total length stays at most ``L_max``.
+   much, and the total length stays at most ``L_max`` and at most ``grow_cap`` (2) times the
+   length the concept was found with: without that cap, a concept whose instances met their next
+   object at once could grow across two encounters (Avoid gives every encounter the same 14 s
+   and the same leaving turn), seed 2 of docs/experiment.md.
 
 With ``d_i`` the mean distance of supporting instance i to the consensus over the extension of
 ``e`` samples, and ``L`` the old length: ``mu <- (L mu + e mean_i d_i) / (L + e)`` and
@@ -144,18 +147,23 @@ def _median(seqs: np.ndarray, have: np.ndarray) -> np.ndarray:
 
 
 def grow(concept: Concept, n_sensors: int, *, w_hat: int, tolerance: float, agree: float,
-         margin: int, l_max: int, min_instances: int) -> tuple[int, int]:
+         margin: int, l_max: int, min_instances: int, cap: float | None = None
+         ) -> tuple[int, int]:
     """Grow `concept` in place where its kept instances agree; return ``(left, right)`` grown.
 
     See the module docstring for the rule. Nothing changes (``(0, 0)``) when fewer than
-    `min_instances` contexts are kept, or when the concept is already ``l_max`` long.
+    `min_instances` contexts are kept, or when the concept is already ``l_max`` long, or
+    `cap` times as long as it was found (``Concept.found_length``; None: no such cap).
     """
     contexts, spans = concept.contexts, concept.context_spans
-    if len(contexts) < min_instances or concept.length >= l_max:
+    if not concept.found_length:  # a concept from before the field: as long as it is now
+        concept.found_length = concept.length
+    longest = l_max if cap is None else min(l_max, int(cap * concept.found_length))
+    if len(contexts) < min_instances or concept.length >= longest:
         return 0, 0
     sensor_cols = [j for j, k in enumerate(concept.dims) if k < n_sensors]
     tol = tolerance * max(concept.mu, np.finfo(float).tiny)
-    room = l_max - concept.length
+    room = longest - concept.length
     right = side_extent(contexts, spans, sensor_cols, side="right", w_hat=w_hat, tolerance=tol,
                         agree=agree, limit=min(margin, room))
     room -= right.steps

@@ -343,7 +343,7 @@ class ConceptLearner:
         before = concept.length
         left, right = grow(concept, c.n_sensors, w_hat=c.w_hat, tolerance=c.grow_tolerance,
                            agree=c.grow_agree, margin=c.grow_margin, l_max=c.l_max,
-                           min_instances=c.grow_min)
+                           min_instances=c.grow_min, cap=c.grow_cap)
         if not (left or right):
             return []
         self.stats["growths"] += 1

@@ -200,3 +200,26 @@ def test_a_disabled_learner_does_not_grow(planted):
     events = learner.process(planted.X[:6000])
     assert not any(isinstance(e, Growth) for e in events)
     assert {c.id: c.length for c in learner.long_term} == lengths
+
+
+def test_a_concept_grows_to_at_most_cap_times_its_found_length():
+    rng = np.random.default_rng(7)
+    concept, _ = _concept(rng)
+    concept.found_length = CUT
+    left, right = _grow(concept, cap=1.5)
+    assert concept.length == CUT + left + right == int(1.5 * CUT)
+    assert _grow(concept, cap=1.5) == (0, 0)
+    # a discovered concept knows its found length
+    found = Concept.from_pair(3, np.zeros((40, 2)), np.ones((40, 2)), (0, 8), kind="sensorimotor",
+                              occurrences=[(0, 40), (100, 140)])
+    assert found.found_length == 40
+
+
+def test_growth_settings_are_checked():
+    from smcl.errors import ConfigError
+
+    for bad in ({"grow_cap": 0.5}, {"grow_min": 0}, {"grow_agree": 0}, {"grow_tolerance": -1},
+                {"grow": "yes"}):
+        with pytest.raises(ConfigError, match=next(iter(bad))):
+            LearnerConfig(**bad)
+    assert LearnerConfig(grow_cap=None).grow_cap is None
