@@ -58,16 +58,15 @@ def record(seed: int, minutes: float = 10.0, refresh: bool = False) -> dict:
 
 
 def score(learner: ConceptLearner, kinds, things) -> list:
-    """Score the learner's long-term concepts (``app.experiment.score_long_term``)."""
-    from app.scoring import categorise, interactions, score_concept
+    """Score the learner's long-term concepts as the experiment does (``score_concepts``)."""
+    from types import SimpleNamespace
+
+    from app.experiment import score_concepts
 
     kinds = [str(k) for k in kinds]
-    in_range = np.array([k != "none" for k in kinds])
-    inters = interactions(kinds, things, in_range)
-    return categorise([
-        score_concept(c.id, c.occurrences, kinds, in_range, inters, n=c.n, length=c.length)
-        for c in learner.long_term
-    ])
+    truth = SimpleNamespace(kinds=kinds, things=things,
+                            in_range=np.array([k != "none" for k in kinds]))
+    return score_concepts(learner.long_term, truth)
 
 
 def run(seed: int, config: dict) -> dict:
