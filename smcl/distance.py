@@ -649,26 +649,34 @@ class RowTable:
     current window's first are dropped.
     """
 
-    _FIELDS = (("known", bool), ("lo_low", float), ("lo_up", float), ("lo_j", np.intp),
-               ("lo_exact", bool), ("lo_out", float), ("hi_low", float), ("hi_up", float),
-               ("hi_exact", bool))
+    # The fields, as rows of one array per dtype: a rebase moves three arrays, not nine.
+    _FIELDS = {bool: ("known", "lo_exact", "hi_exact"),
+               float: ("lo_low", "lo_up", "lo_out", "hi_low", "hi_up"),
+               np.intp: ("lo_j",)}
 
     def __init__(self) -> None:
         self.first = 0
-        for name, dtype in self._FIELDS:
-            setattr(self, name, np.zeros(0, dtype=dtype))
+        self._set({dtype: np.zeros((len(names), 0), dtype=dtype)
+                   for dtype, names in self._FIELDS.items()})
+
+    def _set(self, blocks: dict) -> None:
+        self._blocks = blocks
+        for dtype, names in self._FIELDS.items():
+            for name, row in zip(names, blocks[dtype], strict=True):
+                setattr(self, name, row)
 
     def rebase(self, first: int, n: int) -> RowTable:
         """Cover positions ``[first, first + n)``, row i at ``first + i``; return self."""
         if first == self.first and n == self.known.size:
             return self
         lo, hi = max(first, self.first), min(first + n, self.first + self.known.size)
-        for name, dtype in self._FIELDS:
-            new = np.zeros(n, dtype=dtype)
+        blocks = {}
+        for dtype, old in self._blocks.items():
+            new = np.zeros((old.shape[0], n), dtype=dtype)
             if hi > lo:
-                old = getattr(self, name)
-                new[lo - first : hi - first] = old[lo - self.first : hi - self.first]
-            setattr(self, name, new)
+                new[:, lo - first : hi - first] = old[:, lo - self.first : hi - self.first]
+            blocks[dtype] = new
+        self._set(blocks)
         self.first = first
         return self
 
@@ -870,12 +878,11 @@ class _MotifKernel:
             tile_rows = padded.reshape(n_tiles, _TILE_ROWS)
             meets = np.flatnonzero((col_of.max(axis=1) - tile_rows.min(axis=1) > lo)
                                    & (col_of.min(axis=1) - tile_rows.max(axis=1) < hi))
-            if meets.size:
-                # lo < lag < hi as one unsigned comparison: 0 <= lag - lo - 1 < hi - lo - 1
-                lag = col_of[meets].astype(np.int32)[:, None, :] \
-                    - (tile_rows[meets].astype(np.int32) + (lo + 1))[:, :, None]
+            if meets.size == n_tiles:  # the usual case: no tile's copy in and out
+                np.copyto(g, -np.inf, where=_in_band(col_of, tile_rows, lo, hi))
+            elif meets.size:
                 sub = g[meets]
-                np.copyto(sub, -np.inf, where=lag.view(np.uint32) < hi - lo - 1)
+                np.copyto(sub, -np.inf, where=_in_band(col_of[meets], tile_rows[meets], lo, hi))
                 g[meets] = sub
         g = g.reshape(n_tiles * _TILE_ROWS, width)[:n]
         at = np.arange(n)
@@ -936,8 +943,7 @@ class _MotifKernel:
                 g = left[span] @ right[:, c0:c1]
             cols = c.by_mean[c0:c1]
             if self.band is not None and self._band_meets(r, cols):
-                lag = cols[None, :] - r[:, None]
-                np.copyto(g, -np.inf, where=(lag > self.band[0]) & (lag < self.band[1]))
+                np.copyto(g, -np.inf, where=_in_band(cols, r, *self.band))
             top = g.argmax(axis=1)
             floor = g[np.arange(r.size), top] - self._err(r, c.pos_by_mean[c0 + top], _U64) \
                 - self._err_row(r, _U64)
@@ -1003,6 +1009,17 @@ class _MotifKernel:
             np.maximum.at(high, k, self.exact(r[k], cols[j]))
             k_.hi_low[r] = k_.hi_up[r] = high
             k_.hi_exact[r] = True
+
+
+def _in_band(cols: np.ndarray, rows: np.ndarray, lo: int, hi: int) -> np.ndarray:
+    """Whether ``lo < cols[..., p] - rows[..., r] < hi``, shaped ``(..., rows, places)``.
+
+    As one unsigned comparison, ``0 <= lag - lo - 1 < hi - lo - 1``, in int32: half the memory of
+    int64 lags and one comparison instead of two (the mask covers every pair of the rows and
+    columns that meet the band, some 110 M pairs on the recorded session stream).
+    """
+    lag = cols.astype(np.int32)[..., None, :] - (rows.astype(np.int32) + (lo + 1))[..., :, None]
+    return lag.view(np.uint32) < hi - lo - 1
 
 
 def _gap(x: np.ndarray, ys: np.ndarray) -> np.ndarray:
