@@ -322,7 +322,7 @@ def _old_paths(*, one_thread: bool):
     import smcl.matching as matching
     import smcl.motif as motif
 
-    def kernel(a, ok_a, columns, *, start=0, **_):
+    def kernel(a, ok_a, columns, start):
         shift = start - columns.start
         exclude = (columns.band[0] + shift, columns.band[1] + shift)
         args = (np.ascontiguousarray(a), np.ascontiguousarray(columns.series), columns.m,
@@ -335,18 +335,21 @@ def _old_paths(*, one_thread: bool):
         finite = np.isfinite(d_rows)
         return d_rows, best_j, float(d_rows[finite].min()) if finite.any() else np.inf, d_max
 
+    def kernels(dims, *, start=0, **_):  # one dimension at a time, as it was
+        return [kernel(a, ok_a, columns, start) for a, ok_a, columns, _, _ in dims]
+
     def quantiles(new, w, dims, m, q):
         return np.array([motif.pair_quantile(new.data[:, k], w.data[:, k], m, q) for k in dims])
 
-    saved = (motif.motif_extrema, motif.window_quantiles, matching._p_greater,
+    saved = (motif.motif_extrema_many, motif.window_quantiles, matching._p_greater,
              distance._WindowSpectrum.sliding_many)
-    motif.motif_extrema, motif.window_quantiles = kernel, quantiles
+    motif.motif_extrema_many, motif.window_quantiles = kernels, quantiles
     matching._p_greater = _old_p_greater
     distance._WindowSpectrum.sliding_many = _old_sliding_many
     try:
         yield
     finally:
-        (motif.motif_extrema, motif.window_quantiles, matching._p_greater,
+        (motif.motif_extrema_many, motif.window_quantiles, matching._p_greater,
          distance._WindowSpectrum.sliding_many) = saved
 
 
@@ -358,21 +361,22 @@ def _timed_run(X: np.ndarray) -> dict:
     clock = dict.fromkeys(("detect", "match", "cmd", "kernel", "quantile"), 0.0)
     calls = {"kernel": 0}
 
-    def timed(name, fn):
+    def timed(name, fn, count=lambda *args: 1):
         def run(*args, **kw):
             t0 = time.process_time()
             try:
                 return fn(*args, **kw)
             finally:
                 clock[name] += time.process_time() - t0
-                calls[name] = calls.get(name, 0) + 1
+                calls[name] = calls.get(name, 0) + count(*args)
         return run
 
     real = (learner_module.match_pattern, learner_module.constrained_motif_discovery,
-            motif.motif_extrema, motif.window_quantiles)
+            motif.motif_extrema_many, motif.window_quantiles)
     learner_module.match_pattern = timed("match", real[0])
     learner_module.constrained_motif_discovery = timed("cmd", real[1])
-    motif.motif_extrema = timed("kernel", real[2])
+    # a kernel call per dimension and window pair, however many run together
+    motif.motif_extrema_many = timed("kernel", real[2], count=len)
     motif.window_quantiles = timed("quantile", real[3])
     try:
         lrn = learner_module.ConceptLearner(LearnerConfig())
@@ -382,7 +386,7 @@ def _timed_run(X: np.ndarray) -> dict:
         cpu, wall = time.process_time() - c0, time.perf_counter() - t0
     finally:
         (learner_module.match_pattern, learner_module.constrained_motif_discovery,
-         motif.motif_extrema, motif.window_quantiles) = real
+         motif.motif_extrema_many, motif.window_quantiles) = real
     return {"cpu": cpu, "wall": wall, **clock, "kernel_calls": calls["kernel"],
             "learner": lrn, "events": events}
 

@@ -20,7 +20,7 @@ import glob
 import math
 import os
 import threading
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 
@@ -531,61 +531,129 @@ def motif_extrema(
     ``4 s_i s_j`` above it, small because a flat subsequence's s is at most ``flat_tol`` of its
     window's.
     """
-    c = columns
-    ok_a = np.asarray(ok_a, dtype=bool)
-    side = _Rows(a, c, start, mean, std)
-    na = side.sub.shape[0]
-    rows = np.flatnonzero(ok_a)
-    known = c.table.rebase(side.start, na)
-    want = rows if wanted is None else rows[wanted[rows]]
-    low, high = np.inf, -np.inf
-    if rows.size and c.cols.size:
-        kernel = _MotifKernel(side, c, known)
-        is_wanted = np.zeros(na, dtype=bool)
+    return motif_extrema_many([(a, ok_a, columns, mean, std)], start=start, wanted=wanted,
+                              all_wanted=all_wanted)[0]
+
+
+def motif_extrema_many(
+    dims: Sequence[tuple[np.ndarray, np.ndarray, MotifColumns, np.ndarray | None,
+                         np.ndarray | None]],
+    *,
+    start: int = 0,
+    wanted: np.ndarray | None = None,
+    all_wanted: bool = True,
+) -> list[tuple[np.ndarray, np.ndarray, float, float]]:
+    """`motif_extrema` of several dimensions of the same two windows, at once.
+
+    `dims` holds one ``(a, ok_a, columns, mean, std)`` per dimension; the result is the list of
+    their `motif_extrema`, the same numbers. The dimensions' float32 scans (`_scan_below`, the
+    bulk of a call) run as one set of numpy calls over all their rows: a window pair's kernel
+    costs one call's bookkeeping instead of one per dimension.
+    """
+    calls = [_Extrema(a, ok_a, c, start, wanted, all_wanted, mean, std)
+             for a, ok_a, c, mean, std in dims]
+    for group in _by_band([x for x in calls if x.guessing]):
+        found = _guess([x.kernel for x in group], [x.rows for x in group],
+                       [x.is_wanted for x in group])
+        for x, (low, low_want) in zip(group, found, strict=True):
+            x.low, x.low_want = min(x.low, low), min(x.low_want, low_want)
+    for x in calls:
+        x.plan()
+    for group in _by_band([x for x in calls if x.todo is not None]):
+        lows = _scan_below([(x.kernel, x.todo, x.is_wanted[x.todo], x.low_want, x.low)
+                            for x in group])
+        for x, low in zip(group, lows, strict=True):
+            x.low = low
+    return [x.finish() for x in calls]
+
+
+def _by_band(calls: list[_Extrema]) -> list[list[_Extrema]]:
+    """Group the calls by band and ŵ (one group for the dimensions of a window pair)."""
+    groups: dict = {}
+    for x in calls:
+        groups.setdefault((x.kernel.band, x.c.m), []).append(x)
+    return list(groups.values())
+
+
+class _Extrema:
+    """One dimension's `motif_extrema`: what comes before its float32 scan, and after.
+
+    `todo` (None when no scan is wanted) holds the rows to scan below the bounds `low` (every
+    row) and `low_want` (the wanted rows); the scan sets `low`, then `finish` settles the rows
+    that count and returns `motif_extrema`'s result.
+    """
+
+    def __init__(self, a, ok_a, c: MotifColumns, start, wanted, all_wanted, mean, std) -> None:
+        self.c, self.all_wanted, self.todo, self.guessing = c, all_wanted, None, False
+        self.ok_a = ok_a = np.asarray(ok_a, dtype=bool)
+        self.side = side = _Rows(a, c, start, mean, std)
+        na = side.sub.shape[0]
+        self.rows = rows = np.flatnonzero(ok_a)
+        self.known = known = c.table.rebase(side.start, na)
+        self.want = want = rows if wanted is None else rows[wanted[rows]]
+        self.low = np.inf
+        if not (rows.size and c.cols.size):
+            return
+        self.kernel = kernel = _MotifKernel(side, c, known)
+        self.is_wanted = is_wanted = np.zeros(na, dtype=bool)
         is_wanted[want] = True
         if c.want_max:  # every row
             kernel.scan(rows[~known.known[rows]])
-        else:  # the wanted rows, and those that can come below the smallest distance known
-            low = kernel.smallest(rows)[0]
-            have_want = want[known.known[want]]
-            low_want = float(known.lo_up[have_want].min()) if have_want.size else np.inf
-            if np.count_nonzero(known.known[rows]) < rows.size // 2:
-                d, i = kernel.guess(rows)
-                if d.size:
-                    low = min(low, float(d.min()))
-                    low_want = min(low_want, float(d[is_wanted[i]].min(initial=np.inf)))
-            # rows not computed, or whose run of columns fell short of what they are needed for
-            if all_wanted:  # every wanted row's own minimum, over all columns
-                kernel.scan(want[~known.known[want] | (known.lo_out[want] < np.inf)])
-                low = min(low, kernel.smallest(rows)[0])
-                fresh = want[:0]
-            else:
-                low = min(low, low_want)
-                fresh = want[~known.known[want]
-                             | (~known.lo_exact[want] & (known.lo_out[want] <= low_want))]
-            rest = rows[(~known.known[rows] | (~known.lo_exact[rows] & (known.lo_out[rows] <= low)))
-                        & ~is_wanted[rows]]
-            near = kernel.could_hold(rest, low) if low > 0.0 else rest[:0]  # nothing is below 0
-            todo = np.concatenate([fresh, near])
-            low = kernel.scan_below(todo, is_wanted[todo], low_want, low)
-        low = min(low, kernel.settle(want, rows, all_wanted)[0])
-        if c.want_max:
-            high = kernel.settle_largest(rows)
-    d_rows = np.full(na, np.inf)
-    best_j = np.zeros(na, dtype=np.intp)
-    if not all_wanted and want.size:  # the wanted rows at the smallest wanted minimum
-        want = want[known.lo_exact[want] & (known.lo_up[want] == known.lo_up[want].min())]
-    d_rows[want] = known.lo_up[want]
-    best_j[want] = known.lo_j[want]
-    if not c.want_max:
-        return d_rows, best_j, low, float("nan")
-    flat_a, flat_b = ~ok_a, ~c.ok
-    bounds = max(
-        _bound(side.mean[ok_a], side.std[ok_a], c.mean[flat_b], c.std[flat_b]),
-        _bound(c.mean[c.ok], c.std[c.ok], side.mean[flat_a], side.std[flat_a]),
-        _bound(side.mean[flat_a], side.std[flat_a], c.mean[flat_b], c.std[flat_b]),
-    )
-    return d_rows, best_j, low, max(high, bounds)
+            return
+        # the wanted rows, and those that can come below the smallest distance known
+        low = kernel.smallest(rows)[0]
+        have_want = want[known.known[want]]
+        low_want = float(known.lo_up[have_want].min()) if have_want.size else np.inf
+        # a first guess (`_guess`) when most rows are not known yet
+        self.guessing = np.count_nonzero(known.known[rows]) < rows.size // 2
+        self.low, self.low_want = low, low_want
+
+    def plan(self) -> None:
+        """Choose the rows to scan (`todo`), once the guess has lowered `low` and `low_want`."""
+        if not hasattr(self, "low_want"):  # nothing to scan
+            return
+        kernel, known, want, rows, is_wanted = (self.kernel, self.known, self.want, self.rows,
+                                                self.is_wanted)
+        low, low_want = self.low, self.low_want
+        # rows not computed, or whose run of columns fell short of what they are needed for
+        if self.all_wanted:  # every wanted row's own minimum, over all columns
+            kernel.scan(want[~known.known[want] | (known.lo_out[want] < np.inf)])
+            low = min(low, kernel.smallest(rows)[0])
+            fresh = want[:0]
+        else:
+            low = min(low, low_want)
+            fresh = want[~known.known[want]
+                         | (~known.lo_exact[want] & (known.lo_out[want] <= low_want))]
+        rest = rows[(~known.known[rows] | (~known.lo_exact[rows] & (known.lo_out[rows] <= low)))
+                    & ~is_wanted[rows]]
+        near = kernel.could_hold(rest, low) if low > 0.0 else rest[:0]  # nothing is below 0
+        self.todo = np.concatenate([fresh, near])
+        self.low = low
+
+    def finish(self) -> tuple[np.ndarray, np.ndarray, float, float]:
+        c, side, known, want, low = self.c, self.side, self.known, self.want, self.low
+        high = -np.inf
+        if self.rows.size and c.cols.size:
+            low = min(low, self.kernel.settle(want, self.rows, self.all_wanted)[0])
+            if c.want_max:
+                high = self.kernel.settle_largest(self.rows)
+        na = side.sub.shape[0]
+        d_rows = np.full(na, np.inf)
+        best_j = np.zeros(na, dtype=np.intp)
+        if not self.all_wanted and want.size:  # the wanted rows at the smallest wanted minimum
+            want = want[known.lo_exact[want] & (known.lo_up[want] == known.lo_up[want].min())]
+        d_rows[want] = known.lo_up[want]
+        best_j[want] = known.lo_j[want]
+        if not c.want_max:
+            return d_rows, best_j, low, float("nan")
+        ok_a = self.ok_a
+        flat_a, flat_b = ~ok_a, ~c.ok
+        bounds = max(
+            _bound(side.mean[ok_a], side.std[ok_a], c.mean[flat_b], c.std[flat_b]),
+            _bound(c.mean[c.ok], c.std[c.ok], side.mean[flat_a], side.std[flat_a]),
+            _bound(side.mean[flat_a], side.std[flat_a], c.mean[flat_b], c.std[flat_b]),
+        )
+        return d_rows, best_j, low, max(high, bounds)
 
 
 def _windows(x: np.ndarray, m: int) -> np.ndarray:
@@ -623,7 +691,8 @@ class _Rows:
         a_unit = (a - c.shift) / c.scale
         self.sub, self.raw = _windows(a_unit, c.m), _windows(a, c.m)
         self.sum_sq = _sliding_sum(a_unit * a_unit, c.m)
-        self._a, self._m, self._mean, self._std = a, c.m, mean, std
+        self.series = a
+        self._m, self._mean, self._std = c.m, mean, std
         self._moments = None
         # the band in this pair's indices: lo < j - i < hi
         shift = self.start - c.start
@@ -631,7 +700,7 @@ class _Rows:
 
     def _moments_of(self):
         if self._moments is None:
-            self._moments = _moments(self._a, self._m, self._mean, self._std)
+            self._moments = _moments(self.series, self._m, self._mean, self._std)
         return self._moments
 
     mean = property(lambda self: self._moments_of()[0])
@@ -747,18 +816,6 @@ class _MotifKernel:
         self.resolve_max(rows[(k_.hi_up[rows] >= high) & ~k_.hi_exact[rows]])
         return float(k_.hi_up[rows[k_.hi_exact[rows]]].max(initial=high))
 
-    def guess(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Return exact distances of some rows to the columns of the closest means, and the rows."""
-        c, rows = self.c, rows[::4]  # a quarter of the rows: neighbours have close means
-        pos = np.searchsorted(c.mean_sorted, self.side.mean[rows])
-        i = np.tile(rows, 2)
-        j = c.by_mean[np.clip(np.concatenate([pos - 1, pos]), 0, c.cols.size - 1)]
-        if self.band is not None:
-            lag = j - i
-            keep = (lag <= self.band[0]) | (lag >= self.band[1])
-            i, j = i[keep], j[keep]
-        return self.exact(i, j), i
-
     def could_hold(self, rows: np.ndarray, low: float) -> np.ndarray:
         """Return the rows whose means and deviations allow a distance of `low` or less."""
         if rows.size == 0:
@@ -816,93 +873,6 @@ class _MotifKernel:
                     clear, lo_up, (sq_a - 2.0 * (g_max + e_row)) / m * c.sq * (1 - 1e-12)))
                 k_.lo_j[r] = cols[top]
                 k_.lo_exact[r], k_.known[r], k_.lo_out[r] = banned | clear, True, np.inf
-
-    def scan_below(self, rows: np.ndarray, wanted: np.ndarray, bound_want: float,
-                   bound: float) -> float:
-        """Give `rows` intervals for their minima, computing only pairs that can count.
-
-        `bound` is a distance some pair attains (or inf): the smallest distance lies at or below
-        it. `bound_want` (at least `bound`) is the same for the rows flagged `wanted`, whose
-        smallest minimum is wanted. A pair's distance is at least ``(mu_i - mu_j)^2`` (its
-        means' gap), so with the columns in the order of their means a block of rows of close
-        means needs only the columns in one run: those whose mean lies within the square root of
-        the block's bound (widened by the moments' rounding) of the block's means. The others'
-        distances are above the bound: a row's lower bound is the smaller of its run's float32
-        one and the means' bound of the nearest columns left out (``lo_out``), and the row is
-        exact only when its run's best is clear of its second best (as in `scan`) and below the
-        columns left out. The rows, in the order of their means, are cut into tiles of
-        `_TILE_ROWS`, each computed against the union of its rows' runs. Returns `bound`
-        lowered by the rows' exact bests. On the recorded session stream this computes 86 M
-        pairs where `scan` computed 450 M (0.4 % of those have a moments' bound below what
-        they are needed for: most of the rest is the tiles' union of runs).
-        """
-        if rows.size == 0:
-            return bound
-        side, c, k_, m = self.side, self.c, self.known, self.c.m
-        order = np.argsort(side.mean[rows], kind="stable")
-        rows, wanted = rows[order], wanted[order]
-        n, n_cols, means = rows.size, c.cols.size, c.mean_sorted
-        mu = side.mean[rows]
-        err = c.moment_err + side.moment_err
-        # each row's run, then one run of the same width for every tile of _TILE_ROWS rows
-        reach = np.sqrt(np.where(wanted, bound_want, bound)) * (1 + 1e-6) + 2.0 * err
-        first = np.searchsorted(means, mu - reach, side="left")
-        stop = np.searchsorted(means, mu + reach, side="right")
-        starts = np.arange(0, n, _TILE_ROWS)
-        tile_first = np.minimum.reduceat(first, starts)
-        tile_stop = np.maximum(np.maximum.reduceat(stop, starts), tile_first)
-        width = int((tile_stop - tile_first).max())
-        tile = np.arange(n) // _TILE_ROWS
-        # the bound on the columns left out: the nearest on either side of the tile's run
-        below = np.where(tile_first > 0, means[np.maximum(tile_first - 1, 0)], -np.inf)
-        above = np.where(tile_stop < n_cols, means[np.minimum(tile_stop, n_cols - 1)], np.inf)
-        gap = np.minimum(mu - below[tile], above[tile] - mu)
-        out = np.maximum(gap - err, 0.0) ** 2 * (1 - 1e-9)
-        if width == 0:  # no row needs a column
-            k_.lo_low[rows], k_.lo_out[rows], k_.lo_up[rows], k_.lo_j[rows] = out, out, np.inf, 0
-            k_.lo_exact[rows], k_.known[rows] = False, True
-            return bound
-        n_tiles = starts.size
-        padded = rows[np.minimum(np.arange(n_tiles * _TILE_ROWS), n - 1)]
-        left = _augmented(side.sub[padded], None, right=False).reshape(n_tiles, _TILE_ROWS, -1)
-        # (tiles, width): places in mean order; a tile's places past its run are -inf in g
-        at_col = np.minimum(tile_first[:, None] + np.arange(width), n_cols - 1)
-        right = c.right_by_mean(np.float32)
-        g = np.full((n_tiles, _TILE_ROWS, width), -np.inf, dtype=np.float32)
-        for t, (c0, c1) in enumerate(zip(tile_first.tolist(), tile_stop.tolist(), strict=True)):
-            if c1 > c0:
-                np.matmul(left[t], right[:, c0:c1], out=g[t, :, : c1 - c0])
-        col_of = c.by_mean[at_col]  # (tiles, width): the columns
-        if self.band is not None:
-            lo, hi = self.band
-            tile_rows = padded.reshape(n_tiles, _TILE_ROWS)
-            meets = np.flatnonzero((col_of.max(axis=1) - tile_rows.min(axis=1) > lo)
-                                   & (col_of.min(axis=1) - tile_rows.max(axis=1) < hi))
-            if meets.size == n_tiles:  # the usual case: no tile's copy in and out
-                np.copyto(g, -np.inf, where=_in_band(col_of, tile_rows, lo, hi))
-            elif meets.size:
-                sub = g[meets]
-                np.copyto(sub, -np.inf, where=_in_band(col_of[meets], tile_rows[meets], lo, hi))
-                g[meets] = sub
-        g = g.reshape(n_tiles * _TILE_ROWS, width)[:n]
-        at = np.arange(n)
-        e_row = self._err_row(rows, _U32)
-        top = g.argmax(axis=1)
-        g_max = g[at, top].astype(np.float64)
-        banned = np.isinf(g_max)  # every pair of the run is a trivial match
-        g[at, top] = -np.inf
-        with np.errstate(invalid="ignore"):  # a banned row: -inf - -inf, not clear
-            clear = ~banned & (g_max - g.max(axis=1).astype(np.float64) > 2.0 * e_row)
-        j = col_of[tile, top]
-        lo_up = np.where(banned, np.inf, self.exact(rows, j))
-        low32 = np.where(banned, np.inf, np.where(
-            clear, lo_up, (side.sum_sq[rows] - 2.0 * (g_max + e_row)) / m * c.sq * (1 - 1e-12)))
-        k_.lo_up[rows], k_.lo_out[rows] = lo_up, out
-        k_.lo_low[rows] = np.minimum(low32, out)
-        k_.lo_j[rows] = j
-        k_.lo_exact[rows] = (clear & (lo_up < out)) | (banned & (out == np.inf))
-        k_.known[rows] = True
-        return min(bound, float(lo_up.min()))
 
     def _band_meets(self, r: np.ndarray, cols: np.ndarray) -> bool:
         """Whether some pair of rows `r` and columns `cols` lies in the band."""
@@ -1009,6 +979,206 @@ class _MotifKernel:
             np.maximum.at(high, k, self.exact(r[k], cols[j]))
             k_.hi_low[r] = k_.hi_up[r] = high
             k_.hi_exact[r] = True
+
+
+def _guess(kernels: list[_MotifKernel], rows_d: list[np.ndarray],
+           wanted_d: list[np.ndarray]) -> list[tuple[float, float]]:
+    """Guess the smallest distance of each dimension's rows, and of its wanted rows, from above.
+
+    The exact distances of a quarter of the rows (neighbours have close means) to the two
+    columns of the closest means, outside the band; per dimension the smallest of them and the
+    smallest of the wanted rows' (inf where none). All dimensions' pairs are scored at once, on
+    the concatenated raw series (the same numbers as one dimension at a time).
+    """
+    m, band = kernels[0].c.m, kernels[0].band
+    rows_d = [rows[::4] for rows in rows_d]
+    pos = np.concatenate([np.searchsorted(k.c.mean_sorted, k.side.mean[r])
+                          for k, r in zip(kernels, rows_d, strict=True)])
+    wanted = np.concatenate([w[r] for w, r in zip(wanted_d, rows_d, strict=True)])
+    dim = np.repeat(np.arange(len(kernels)), [r.size for r in rows_d])
+    n_cols = np.array([k.c.cols.size for k in kernels])[dim]
+    col_off = np.concatenate(([0], np.cumsum([k.c.cols.size for k in kernels])[:-1]))[dim]
+    by_mean = np.concatenate([k.c.by_mean for k in kernels])
+    i = np.tile(np.concatenate(rows_d), 2)
+    j = by_mean[np.tile(col_off, 2) + np.clip(np.concatenate([pos - 1, pos]), 0,
+                                              np.tile(n_cols, 2) - 1)]
+    dim, wanted = np.tile(dim, 2), np.tile(wanted, 2)
+    if band is not None:
+        lag = j - i
+        keep = (lag <= band[0]) | (lag >= band[1])
+        i, j, dim, wanted = i[keep], j[keep], dim[keep], wanted[keep]
+    # the pairs' distances as `_MotifKernel.exact`'s, on the series laid end to end
+    a = np.concatenate([k.side.series for k in kernels])
+    b = np.concatenate([k.c.series for k in kernels])
+    a_off = np.concatenate(([0], np.cumsum([k.side.series.size for k in kernels])[:-1]))
+    b_off = np.concatenate(([0], np.cumsum([k.c.series.size for k in kernels])[:-1]))
+    diff = _windows(a, m)[a_off[dim] + i] - _windows(b, m)[b_off[dim] + j]
+    d = np.einsum("ij,ij->i", diff, diff) / m
+    low, low_want = np.full(len(kernels), np.inf), np.full(len(kernels), np.inf)
+    np.minimum.at(low, dim, d)
+    np.minimum.at(low_want, dim[wanted], d[wanted])
+    return list(zip(low.tolist(), low_want.tolist(), strict=True))
+
+
+def _scan_below(jobs: list[tuple[_MotifKernel, np.ndarray, np.ndarray, float, float]]
+                ) -> list[float]:
+    """Give rows intervals for their minima, computing only pairs that can count.
+
+    Each job is one dimension's ``(kernel, rows, wanted, bound_want, bound)``. `bound` is a
+    distance some pair attains (or inf): the smallest distance lies at or below it.
+    `bound_want` (at least `bound`) is the same for the rows flagged `wanted`, whose smallest
+    minimum is wanted. A pair's distance is at least ``(mu_i - mu_j)^2`` (its means' gap), so
+    with the columns in the order of their means a block of rows of close means needs only the
+    columns in one run: those whose mean lies within the square root of the block's bound
+    (widened by the moments' rounding) of the block's means. The others' distances are above the
+    bound: a row's lower bound is the smaller of its run's float32 one and the means' bound of
+    the nearest columns left out (``lo_out``), and the row is exact only when its run's best is
+    clear of its second best (as in `_MotifKernel.scan`) and below the columns left out. Each
+    dimension's rows, in the order of their means, are cut into tiles of `_TILE_ROWS`, each
+    computed against the union of its rows' runs. Returns each job's `bound` lowered by its
+    rows' exact bests. On the recorded session stream this computes 86 M pairs where `scan`
+    computed 450 M (0.4 % of those have a moments' bound below what they are needed for: most
+    of the rest is the tiles' union of runs).
+
+    The jobs share a band and ŵ (the dimensions of one window pair): their runs, bounds and
+    intervals are one set of numpy calls for all, the products and their reductions one per
+    dimension (`_scan_tiles`); the numbers are those of one dimension at a time. On the
+    recorded session stream: 2.3 s → 2.1 s for 2900 dimensions in 369 calls.
+    """
+    lows = [job[4] for job in jobs]
+    live = [k for k, job in enumerate(jobs) if job[1].size]
+    if not live:
+        return lows
+    kernels = [jobs[k][0] for k in live]
+    # per dimension: its rows in the order of their means, and each row's run of columns
+    rows_d, mu_d, first_d, stop_d, err_d = [], [], [], [], []
+    for k in live:
+        kernel, rows, wanted, bound_want, bound = jobs[k]
+        side, c = kernel.side, kernel.c
+        order = np.argsort(side.mean[rows], kind="stable")
+        rows, wanted = rows[order], wanted[order]
+        mu = side.mean[rows]
+        err = c.moment_err + side.moment_err
+        reach = np.sqrt(np.where(wanted, bound_want, bound)) * (1 + 1e-6) + 2.0 * err
+        first_d.append(np.searchsorted(c.mean_sorted, mu - reach, side="left"))
+        stop_d.append(np.searchsorted(c.mean_sorted, mu + reach, side="right"))
+        rows_d.append(rows)
+        mu_d.append(mu)
+        err_d.append(err)
+    n_d = np.array([r.size for r in rows_d])
+    tiles_d = -(-n_d // _TILE_ROWS)
+    cols_d = np.array([kernel.c.cols.size for kernel in kernels])
+    row_off, tile_off, col_off = (np.concatenate(([0], np.cumsum(x)[:-1]))
+                                  for x in (n_d, tiles_d, cols_d))
+    n, n_tiles = int(n_d.sum()), int(tiles_d.sum())
+    dim_row = np.repeat(np.arange(len(live)), n_d)
+    dim_tile = np.repeat(np.arange(len(live)), tiles_d)
+    local = np.arange(n) - row_off[dim_row]  # a row's place among its dimension's
+    tile = tile_off[dim_row] + local // _TILE_ROWS
+    starts = row_off[dim_tile] + (np.arange(n_tiles) - tile_off[dim_tile]) * _TILE_ROWS
+    mu = np.concatenate(mu_d)
+    # one run for every tile: the union of its rows' runs
+    tile_first = np.minimum.reduceat(np.concatenate(first_d), starts)
+    tile_stop = np.maximum(np.maximum.reduceat(np.concatenate(stop_d), starts), tile_first)
+    runs = tile_stop - tile_first
+    width = int(runs.max())
+    # the bound on the columns left out: the nearest on either side of the tile's run
+    means = np.concatenate([kernel.c.mean_sorted for kernel in kernels])
+    base, n_cols = col_off[dim_tile], cols_d[dim_tile]
+    below = np.where(tile_first > 0, means[base + np.maximum(tile_first - 1, 0)], -np.inf)
+    above = np.where(tile_stop < n_cols, means[base + np.minimum(tile_stop, n_cols - 1)],
+                     np.inf)
+    gap = np.minimum(mu - below[tile], above[tile] - mu)
+    out = np.maximum(gap - np.array(err_d)[dim_row], 0.0) ** 2 * (1 - 1e-9)
+    if width:
+        j, lo_up, low32, clear, banned = _scan_tiles(
+            kernels, rows_d, np.concatenate((tile_off, [n_tiles])), tile_first, tile_stop, runs)
+        lo_low = np.minimum(low32, out)
+        exact = (clear & (lo_up < out)) | (banned & (out == np.inf))
+    narrow = np.maximum.reduceat(runs, tile_off) == 0  # dimensions whose rows need no column
+    for d, k in enumerate(live):
+        k_, r, span = kernels[d].known, rows_d[d], slice(row_off[d], row_off[d] + n_d[d])
+        if narrow[d]:
+            k_.lo_low[r], k_.lo_out[r], k_.lo_up[r], k_.lo_j[r] = out[span], out[span], np.inf, 0
+            k_.lo_exact[r], k_.known[r] = False, True
+            continue
+        k_.lo_up[r], k_.lo_out[r], k_.lo_low[r] = lo_up[span], out[span], lo_low[span]
+        k_.lo_j[r], k_.lo_exact[r], k_.known[r] = j[span], exact[span], True
+        lows[k] = min(lows[k], float(lo_up[span].min()))
+    return lows
+
+
+def _scan_tiles(kernels, rows_d, tile_at, tile_first, tile_stop, runs):
+    """`_scan_below`'s float32 pass: each row's best column in its tile's run, and its interval.
+
+    Returns per row (all dimensions' rows one after another): the best column ``j``, its exact
+    distance ``lo_up`` (inf when banned), the float32 lower bound ``low32`` (``lo_up`` when
+    clear), whether the best is clear of the second best, and whether the band bans every pair
+    of the run. The products and their reductions run per dimension, each over its own widest
+    run (padding every dimension to the widest of all cost more than the calls it saved); the
+    rest once for all.
+    """
+    m, band = kernels[0].c.m, kernels[0].band
+    n = sum(r.size for r in rows_d)
+    j = np.zeros(n, dtype=np.intp)
+    g_max, second = np.full(n, -np.inf, dtype=np.float32), np.full(n, -np.inf, dtype=np.float32)
+    lo_up = np.full(n, np.inf)
+    r0 = 0
+    for d, (kernel, rows) in enumerate(zip(kernels, rows_d, strict=True)):
+        c, t0, t1, span = kernel.c, tile_at[d], tile_at[d + 1], slice(r0, r0 + rows.size)
+        r0 += rows.size
+        width = int(runs[t0:t1].max())
+        if width == 0:  # no row needs a column: `_scan_below` writes these rows as such
+            continue
+        n_tiles = t1 - t0
+        padded = rows[np.minimum(np.arange(n_tiles * _TILE_ROWS), rows.size - 1)]
+        left = _augmented(kernel.side.sub[padded], None, right=False).reshape(
+            n_tiles, _TILE_ROWS, -1)
+        # (tiles, width): places in mean order; a tile's places past its run are -inf in g
+        firsts = tile_first[t0:t1]
+        at_col = np.minimum(firsts[:, None] + np.arange(width), c.cols.size - 1)
+        right = c.right_by_mean(np.float32)
+        g = np.full((n_tiles, _TILE_ROWS, width), -np.inf, dtype=np.float32)
+        for t, (c0, c1) in enumerate(zip(firsts.tolist(), tile_stop[t0:t1].tolist(),
+                                         strict=True)):
+            if c1 > c0:
+                np.matmul(left[t], right[:, c0:c1], out=g[t, :, : c1 - c0])
+        col_of = c.by_mean[at_col]  # (tiles, width): the columns
+        if band is not None:
+            lo, hi = band
+            tile_rows = padded.reshape(n_tiles, _TILE_ROWS)
+            meets = np.flatnonzero((col_of.max(axis=1) - tile_rows.min(axis=1) > lo)
+                                   & (col_of.min(axis=1) - tile_rows.max(axis=1) < hi))
+            if meets.size == n_tiles:  # the usual case: no tile's copy in and out
+                np.copyto(g, -np.inf, where=_in_band(col_of, tile_rows, lo, hi))
+            elif meets.size:
+                sub = g[meets]
+                np.copyto(sub, -np.inf, where=_in_band(col_of[meets], tile_rows[meets], lo, hi))
+                g[meets] = sub
+        g = g.reshape(n_tiles * _TILE_ROWS, width)[: rows.size]
+        at = np.arange(rows.size)
+        best = g.argmax(axis=1)
+        g_max[span] = g[at, best]
+        g[at, best] = -np.inf
+        second[span] = g.max(axis=1)
+        j[span] = col_of[at // _TILE_ROWS, best]
+        lo_up[span] = kernel.exact(rows, j[span])
+    g_max = g_max.astype(np.float64)
+    banned = np.isinf(g_max)  # every pair of the run is a trivial match
+    # per row: its dimension's constants, and the bound on G's rounding (`_err_row`)
+    dim_row = np.repeat(np.arange(len(kernels)), [r.size for r in rows_d])
+    norm_max, half_max, sq = (np.array([getattr(kernel.c, name) for kernel in kernels])[dim_row]
+                              for name in ("norm_max", "half_max", "sq"))
+    sq_a = np.concatenate([kernel.side.sum_sq[r] for kernel, r in zip(kernels, rows_d,
+                                                                     strict=True)])
+    e_row = 1.01 * (m + 4) * _U32 * (np.sqrt(sq_a) * norm_max + half_max) \
+        + 1e-12 * (1.0 + sq_a + 2.0 * half_max)
+    with np.errstate(invalid="ignore"):  # a banned row: -inf - -inf, not clear
+        clear = ~banned & (g_max - second.astype(np.float64) > 2.0 * e_row)
+    lo_up = np.where(banned, np.inf, lo_up)
+    low32 = np.where(banned, np.inf, np.where(
+        clear, lo_up, (sq_a - 2.0 * (g_max + e_row)) / m * sq * (1 - 1e-12)))
+    return j, lo_up, low32, clear, banned
 
 
 def _in_band(cols: np.ndarray, rows: np.ndarray, lo: int, hi: int) -> np.ndarray:

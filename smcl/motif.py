@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from smcl.concept import Concept
-from smcl.distance import MotifColumns, motif_extrema, one_blas_thread
+from smcl.distance import MotifColumns, motif_extrema_many, one_blas_thread
 from smcl.memory import Window
 
 __all__ = [
@@ -283,6 +283,7 @@ def _pair_motifs(new, w, n_sensors, l_min, l_max, w_hat, zeta, extension, combin
     # only wanted if the AND below asks for it (most pairs find no motif at all).
     seeding = dims if wanted is None else dims[(wanted & ~new.flat[dims]).any(axis=1)]
     thresholds.prepare(seeding)
+    thresholds.kernels(seeding)
     dim_motifs = []
     for k in seeding.tolist():
         found = thresholds.kernel(k)
@@ -308,7 +309,8 @@ def _pair_motifs(new, w, n_sensors, l_min, l_max, w_hat, zeta, extension, combin
 class _Thresholds:
     """Each dimension's all-pairs extrema and threshold (lines 6-12) for one window pair.
 
-    They are made when first asked for.
+    They are made when first asked for, or several at once by `kernels(dims)` (one batched
+    kernel call, `motif_extrema_many`: the seeding dimensions of a pair are all computed).
     `kernel(k)` runs `motif_extrema` for dimension k (and ``d_x`` from the lattice when
     `scale_quantile` < 1) and returns its rows, their columns and the threshold of line 12, or
     None when no pair is allowed; `get(k)` the threshold alone. The kernel is exact, so when a
@@ -329,22 +331,29 @@ class _Thresholds:
             got = window_quantiles(self.new, self.w, todo, self.m, self.q)
             self._scales.update(zip(todo.tolist(), got.tolist(), strict=True))
 
+    def kernels(self, dims: np.ndarray) -> None:
+        """`kernel` of these dimensions, their kernels run together (`motif_extrema_many`)."""
+        todo = [k for k in dims.tolist() if k not in self._done]
+        if not todo:
+            return
+        new, w = self.new, self.w
+        found = motif_extrema_many(
+            [(new.data[:, k], ~new.flat[k], _columns(w, k, self.m, self.l_min, self.q >= 1.0),
+              new.sub_mean[k], new.sub_std[k]) for k in todo],
+            start=new.start, wanted=self.wanted, all_wanted=self.all_wanted)
+        for k, extrema in zip(todo, found, strict=True):
+            self._done[k] = self._threshold(k, *extrema)
+
     def kernel(self, k: int) -> tuple | None:
         if k not in self._done:
-            self._done[k] = self._compute(k)
+            self.kernels(np.array([k]))
         return self._done[k]
 
     def get(self, k: int) -> float | None:
         found = self.kernel(k)
         return None if found is None else found[2]
 
-    def _compute(self, k: int) -> tuple | None:
-        new, w = self.new, self.w
-        d_rows, best_j, d_min, d_max = motif_extrema(
-            new.data[:, k], ~new.flat[k],
-            _columns(w, k, self.m, self.l_min, self.q >= 1.0), start=new.start,
-            wanted=self.wanted, all_wanted=self.all_wanted, mean=new.sub_mean[k],
-            std=new.sub_std[k])
+    def _threshold(self, k: int, d_rows, best_j, d_min, d_max) -> tuple | None:
         if not np.isfinite(d_min):
             return None
         if self.q < 1.0:
