@@ -913,7 +913,7 @@ class _MotifKernel:
                 g = left[span] @ right[:, c0:c1]
             cols = c.by_mean[c0:c1]
             if self.band is not None and self._band_meets(r, cols):
-                np.copyto(g, -np.inf, where=_in_band(cols, r, *self.band))
+                np.putmask(g, _in_band(cols, r, *self.band), -np.inf)
             top = g.argmax(axis=1)
             floor = g[np.arange(r.size), top] - self._err(r, c.pos_by_mean[c0 + top], _U64) \
                 - self._err_row(r, _U64)
@@ -1081,7 +1081,6 @@ def _scan_below(jobs: list[tuple[_MotifKernel, np.ndarray, np.ndarray, float, fl
     tile_first = np.minimum.reduceat(np.concatenate(first_d), starts)
     tile_stop = np.maximum(np.maximum.reduceat(np.concatenate(stop_d), starts), tile_first)
     runs = tile_stop - tile_first
-    width = int(runs.max())
     # the bound on the columns left out: the nearest on either side of the tile's run
     means = np.concatenate([kernel.c.mean_sorted for kernel in kernels])
     base, n_cols = col_off[dim_tile], cols_d[dim_tile]
@@ -1090,18 +1089,12 @@ def _scan_below(jobs: list[tuple[_MotifKernel, np.ndarray, np.ndarray, float, fl
                      np.inf)
     gap = np.minimum(mu - below[tile], above[tile] - mu)
     out = np.maximum(gap - np.array(err_d)[dim_row], 0.0) ** 2 * (1 - 1e-9)
-    if width:
-        j, lo_up, low32, clear, banned = _scan_tiles(
-            kernels, rows_d, np.concatenate((tile_off, [n_tiles])), tile_first, tile_stop, runs)
-        lo_low = np.minimum(low32, out)
-        exact = (clear & (lo_up < out)) | (banned & (out == np.inf))
-    narrow = np.maximum.reduceat(runs, tile_off) == 0  # dimensions whose rows need no column
+    j, lo_up, low32, clear, banned = _scan_tiles(
+        kernels, rows_d, np.concatenate((tile_off, [n_tiles])), tile_first, tile_stop, runs)
+    lo_low = np.minimum(low32, out)
+    exact = (clear & (lo_up < out)) | (banned & (out == np.inf))
     for d, k in enumerate(live):
         k_, r, span = kernels[d].known, rows_d[d], slice(row_off[d], row_off[d] + n_d[d])
-        if narrow[d]:
-            k_.lo_low[r], k_.lo_out[r], k_.lo_up[r], k_.lo_j[r] = out[span], out[span], np.inf, 0
-            k_.lo_exact[r], k_.known[r] = False, True
-            continue
         k_.lo_up[r], k_.lo_out[r], k_.lo_low[r] = lo_up[span], out[span], lo_low[span]
         k_.lo_j[r], k_.lo_exact[r], k_.known[r] = j[span], exact[span], True
         lows[k] = min(lows[k], float(lo_up[span].min()))
@@ -1128,7 +1121,7 @@ def _scan_tiles(kernels, rows_d, tile_at, tile_first, tile_stop, runs):
         c, t0, t1, span = kernel.c, tile_at[d], tile_at[d + 1], slice(r0, r0 + rows.size)
         r0 += rows.size
         width = int(runs[t0:t1].max())
-        if width == 0:  # no row needs a column: `_scan_below` writes these rows as such
+        if width == 0:  # no row needs a column: banned, below the columns left out (`out`)
             continue
         n_tiles = t1 - t0
         padded = rows[np.minimum(np.arange(n_tiles * _TILE_ROWS), rows.size - 1)]
@@ -1149,11 +1142,12 @@ def _scan_tiles(kernels, rows_d, tile_at, tile_first, tile_stop, runs):
             tile_rows = padded.reshape(n_tiles, _TILE_ROWS)
             meets = np.flatnonzero((col_of.max(axis=1) - tile_rows.min(axis=1) > lo)
                                    & (col_of.min(axis=1) - tile_rows.max(axis=1) < hi))
+            # putmask: half the time of copyto(where=) for the same writes
             if meets.size == n_tiles:  # the usual case: no tile's copy in and out
-                np.copyto(g, -np.inf, where=_in_band(col_of, tile_rows, lo, hi))
+                np.putmask(g, _in_band(col_of, tile_rows, lo, hi), -np.inf)
             elif meets.size:
                 sub = g[meets]
-                np.copyto(sub, -np.inf, where=_in_band(col_of[meets], tile_rows[meets], lo, hi))
+                np.putmask(sub, _in_band(col_of[meets], tile_rows[meets], lo, hi), -np.inf)
                 g[meets] = sub
         g = g.reshape(n_tiles * _TILE_ROWS, width)[: rows.size]
         at = np.arange(rows.size)
@@ -1184,11 +1178,18 @@ def _scan_tiles(kernels, rows_d, tile_at, tile_first, tile_stop, runs):
 def _in_band(cols: np.ndarray, rows: np.ndarray, lo: int, hi: int) -> np.ndarray:
     """Whether ``lo < cols[..., p] - rows[..., r] < hi``, shaped ``(..., rows, places)``.
 
-    As one unsigned comparison, ``0 <= lag - lo - 1 < hi - lo - 1``, in int32: half the memory of
-    int64 lags and one comparison instead of two (the mask covers every pair of the rows and
-    columns that meet the band, some 110 M pairs on the recorded session stream).
+    As one unsigned comparison, ``0 <= lag - lo - 1 < hi - lo - 1``, of lags in int16 when
+    every one fits (windows of fewer than 16384 subsequences, whose band lies near them) and in
+    int32 otherwise: the mask covers every pair of the rows and columns that meet the band,
+    some 110 M pairs on the recorded session stream, and narrower lags are cheaper to write and
+    compare (int16 a third less time than int32, int32 half that of two int64 comparisons).
     """
-    lag = cols.astype(np.int32)[..., None, :] - (rows.astype(np.int32) + (lo + 1))[..., :, None]
+    first = rows.astype(np.int64) + (lo + 1)
+    if (hi - lo - 1 < 2**15 and int(cols.max()) < 2**14 and int(cols.min()) >= 0
+            and -(2**14) < int(first.min()) and int(first.max()) < 2**14):
+        lag = cols.astype(np.int16)[..., None, :] - first.astype(np.int16)[..., :, None]
+        return lag.view(np.uint16) < hi - lo - 1
+    lag = cols.astype(np.int32)[..., None, :] - first.astype(np.int32)[..., :, None]
     return lag.view(np.uint32) < hi - lo - 1
 
 

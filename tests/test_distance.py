@@ -421,3 +421,56 @@ def test_subsequence_views_are_sliding_window_views():
         got = _windows(series, 24)
         np.testing.assert_array_equal(got, sliding_window_view(series, 24))
         assert not got.flags.writeable
+
+
+def test_band_mask_is_the_lag_test_in_either_width():
+    """`_in_band` (int16 lags where they fit, else int32) is ``lo < col - row < hi``."""
+    from smcl.distance import _in_band
+
+    rng = np.random.default_rng(5)
+    for lo in (-60, 500, -20000, 40000):  # the first two in int16, the others not
+        hi = lo + 121
+        cols = rng.integers(0, 2400, size=(3, 70))
+        rows = rng.integers(0, 2400, size=(3, 32))
+        if abs(lo) > 10000:  # lags near the band as well
+            cols = np.clip(rows[:, :1] + lo + rng.integers(-150, 150, size=(3, 70)), 0, None)
+        lag = cols[:, None, :] - rows[:, :, None]
+        np.testing.assert_array_equal(_in_band(cols, rows, lo, hi), (lag > lo) & (lag < hi))
+        np.testing.assert_array_equal(_in_band(cols[0], rows[0], lo, hi),
+                                      (lag[0] > lo) & (lag[0] < hi))
+
+
+def test_dimensions_together_give_each_dimension_s_answers():
+    """`motif_extrema_many` over several dimensions: each one's `motif_extrema`, kept tables too.
+
+    The dimensions differ in how far their rows reach (one flat but for noise: wide runs, one
+    moving: narrow runs, one whose rows may not pair at all), so the batched scan meets runs of
+    every width, and windows of W are kept across later windows as in CMD.
+    """
+    from smcl.distance import MotifColumns, motif_extrema, motif_extrema_many
+
+    rng = np.random.default_rng(8)
+    m, length, band = 12, 500, (-50, 50)
+    streams = [_stream_with_near_ties(rng, 2500), np.cumsum(rng.standard_normal(2500)),
+               1e-3 * rng.standard_normal(2500), _stream_with_near_ties(rng, 2500)]
+    ok = rng.random((len(streams), 2500)) < 0.7
+    ok[2, :] = rng.random(2500) < 0.02  # hardly a row may pair
+    n_sub = length - m + 1
+
+    def columns():
+        return [MotifColumns(s[:length], o[:n_sub], m, band, start=0)
+                for s, o in zip(streams, ok, strict=True)]
+
+    together, alone = columns(), columns()
+    wanted = np.zeros(n_sub, bool)
+    wanted[200:280] = True
+    for start in (90, 170, 240, 400, 1300):
+        dims = [(s[start : start + length], o[start : start + n_sub], c, None, None)
+                for s, o, c in zip(streams, ok, together, strict=True)]
+        got = motif_extrema_many(dims, start=start, wanted=wanted, all_wanted=False)
+        for (a, ok_a, _, _, _), c, g in zip(dims, alone, got, strict=True):
+            e = motif_extrema(a, ok_a, c, start=start, wanted=wanted, all_wanted=False)
+            np.testing.assert_array_equal(g[0], e[0])
+            finite = np.isfinite(e[0])
+            np.testing.assert_array_equal(g[1][finite], e[1][finite])
+            assert g[2] == e[2]
