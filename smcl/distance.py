@@ -559,6 +559,16 @@ def motif_extrema_many(
             x.low, x.low_want = min(x.low, low), min(x.low_want, low_want)
     for x in calls:
         x.plan()
+    # nothing is below 0: at 0 no row needs its moments' test
+    testing = [x for x in calls if x.rest is not None and x.rest.size and x.low > 0.0]
+    if testing:
+        nears = _could_hold([x.kernel for x in testing], [x.rest for x in testing],
+                            [x.low for x in testing])
+        for x, near in zip(testing, nears, strict=True):
+            x.near = near
+    for x in calls:
+        if x.rest is not None:
+            x.todo = np.concatenate([x.fresh, x.near])
     for group in _by_band([x for x in calls if x.todo is not None]):
         lows = _scan_below([(x.kernel, x.todo, x.is_wanted[x.todo], x.low_want, x.low)
                             for x in group])
@@ -578,13 +588,16 @@ def _by_band(calls: list[_Extrema]) -> list[list[_Extrema]]:
 class _Extrema:
     """One dimension's `motif_extrema`: what comes before its float32 scan, and after.
 
-    `todo` (None when no scan is wanted) holds the rows to scan below the bounds `low` (every
-    row) and `low_want` (the wanted rows); the scan sets `low`, then `finish` settles the rows
-    that count and returns `motif_extrema`'s result.
+    `plan` gives the rows to scan below the bounds `low` (every row) and `low_want` (the
+    wanted rows): the wanted ones (`fresh`) and those of the others (`rest`) whose moments allow
+    a distance of `low` or less (`near`, from `_could_hold`); `todo`, None when no scan is
+    wanted, holds both. The scan sets `low`, then `finish` settles the rows that count and
+    returns `motif_extrema`'s result.
     """
 
     def __init__(self, a, ok_a, c: MotifColumns, start, wanted, all_wanted, mean, std) -> None:
         self.c, self.all_wanted, self.todo, self.guessing = c, all_wanted, None, False
+        self.rest = None
         self.ok_a = ok_a = np.asarray(ok_a, dtype=bool)
         self.side = side = _Rows(a, c, start, mean, std)
         na = side.sub.shape[0]
@@ -609,7 +622,7 @@ class _Extrema:
         self.low, self.low_want = low, low_want
 
     def plan(self) -> None:
-        """Choose the rows to scan (`todo`), once the guess has lowered `low` and `low_want`."""
+        """Choose the rows to scan, once the guess has lowered `low` and `low_want`."""
         if not hasattr(self, "low_want"):  # nothing to scan
             return
         kernel, known, want, rows, is_wanted = (self.kernel, self.known, self.want, self.rows,
@@ -624,11 +637,10 @@ class _Extrema:
             low = min(low, low_want)
             fresh = want[~known.known[want]
                          | (~known.lo_exact[want] & (known.lo_out[want] <= low_want))]
-        rest = rows[(~known.known[rows] | (~known.lo_exact[rows] & (known.lo_out[rows] <= low)))
-                    & ~is_wanted[rows]]
-        near = kernel.could_hold(rest, low) if low > 0.0 else rest[:0]  # nothing is below 0
-        self.todo = np.concatenate([fresh, near])
-        self.low = low
+        self.rest = rows[(~known.known[rows]
+                          | (~known.lo_exact[rows] & (known.lo_out[rows] <= low)))
+                         & ~is_wanted[rows]]
+        self.fresh, self.near, self.low = fresh, self.rest[:0], low
 
     def finish(self) -> tuple[np.ndarray, np.ndarray, float, float]:
         c, side, known, want, low = self.c, self.side, self.known, self.want, self.low
@@ -815,16 +827,6 @@ class _MotifKernel:
         high = float(k_.hi_low[rows].max())
         self.resolve_max(rows[(k_.hi_up[rows] >= high) & ~k_.hi_exact[rows]])
         return float(k_.hi_up[rows[k_.hi_exact[rows]]].max(initial=high))
-
-    def could_hold(self, rows: np.ndarray, low: float) -> np.ndarray:
-        """Return the rows whose means and deviations allow a distance of `low` or less."""
-        if rows.size == 0:
-            return rows
-        c, side = self.c, self.side
-        err = c.moment_err + side.moment_err
-        gap_mu = np.maximum(_gap(side.mean[rows], c.mean_sorted) - err, 0.0)
-        gap_s = np.maximum(_gap(side.std[rows], c.std_sorted) - err, 0.0)
-        return rows[np.maximum(gap_mu, gap_s) ** 2 * (1 - 1e-9) <= low]
 
     # -------------------------------------------------------------- float32 pass
     def scan(self, rows: np.ndarray) -> None:
@@ -1020,6 +1022,33 @@ def _guess(kernels: list[_MotifKernel], rows_d: list[np.ndarray],
     return list(zip(low.tolist(), low_want.tolist(), strict=True))
 
 
+def _could_hold(kernels: list[_MotifKernel], rows_d: list[np.ndarray],
+                lows: list[float]) -> list[np.ndarray]:
+    """Return each dimension's rows whose moments allow a distance of its `low` or less.
+
+    ``d >= (mu_i - mu_j)^2 + (s_i - s_j)^2``, with the gaps to the nearest of the columns'
+    means and to the nearest of their deviations (each sorted, found by bisection), widened by
+    the moments' rounding. All dimensions' rows are tested at once, the columns' moments laid
+    end to end.
+    """
+    gaps = []
+    for values, ys in (("mean", "mean_sorted"), ("std", "std_sorted")):
+        x_d = [getattr(k.side, values)[r] for k, r in zip(kernels, rows_d, strict=True)]
+        ys_d = [getattr(k.c, ys) for k in kernels]
+        at = np.concatenate([np.searchsorted(y, x) for y, x in zip(ys_d, x_d, strict=True)])
+        dim = np.repeat(np.arange(len(kernels)), [x.size for x in x_d])
+        size = np.array([y.size for y in ys_d])[dim]
+        base = np.concatenate(([0], np.cumsum([y.size for y in ys_d])[:-1]))[dim]
+        x, ys = np.concatenate(x_d), np.concatenate(ys_d)
+        below, above = ys[base + np.maximum(at - 1, 0)], ys[base + np.minimum(at, size - 1)]
+        gaps.append(np.minimum(np.abs(x - below), np.abs(x - above)))
+    err = np.array([k.c.moment_err + k.side.moment_err for k in kernels])[dim]
+    gap_mu, gap_s = (np.maximum(gap - err, 0.0) for gap in gaps)
+    keep = np.maximum(gap_mu, gap_s) ** 2 * (1 - 1e-9) <= np.array(lows)[dim]
+    span = np.concatenate(([0], np.cumsum([r.size for r in rows_d])))
+    return [r[keep[span[d] : span[d + 1]]] for d, r in enumerate(rows_d)]
+
+
 def _scan_below(jobs: list[tuple[_MotifKernel, np.ndarray, np.ndarray, float, float]]
                 ) -> list[float]:
     """Give rows intervals for their minima, computing only pairs that can count.
@@ -1191,14 +1220,6 @@ def _in_band(cols: np.ndarray, rows: np.ndarray, lo: int, hi: int) -> np.ndarray
         return lag.view(np.uint16) < hi - lo - 1
     lag = cols.astype(np.int32)[..., None, :] - first.astype(np.int32)[..., :, None]
     return lag.view(np.uint32) < hi - lo - 1
-
-
-def _gap(x: np.ndarray, ys: np.ndarray) -> np.ndarray:
-    """Distance from each x to the nearest of `ys` (sorted, not empty)."""
-    k = np.searchsorted(ys, x)
-    below = ys[np.maximum(k - 1, 0)]
-    above = ys[np.minimum(k, ys.size - 1)]
-    return np.minimum(np.abs(x - below), np.abs(x - above))
 
 
 def _sliding_moments(x: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
