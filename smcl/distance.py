@@ -876,11 +876,6 @@ class _MotifKernel:
                 k_.lo_j[r] = cols[top]
                 k_.lo_exact[r], k_.known[r], k_.lo_out[r] = banned | clear, True, np.inf
 
-    def _band_meets(self, r: np.ndarray, cols: np.ndarray) -> bool:
-        """Whether some pair of rows `r` and columns `cols` lies in the band."""
-        lo, hi = self.band
-        return int(cols.max()) - int(r.min()) > lo and int(cols.min()) - int(r.max()) < hi
-
     # -------------------------------------------------------------- float64 resolution
     def _products64(self, rows: np.ndarray) -> np.ndarray:
         with one_blas_thread():
@@ -914,8 +909,9 @@ class _MotifKernel:
             with one_blas_thread():
                 g = left[span] @ right[:, c0:c1]
             cols = c.by_mean[c0:c1]
-            if self.band is not None and self._band_meets(r, cols):
-                np.putmask(g, _in_band(cols, r, *self.band), -np.inf)
+            banned = None if self.band is None else _in_band(cols, r, *self.band)
+            if banned is not None:
+                np.putmask(g, banned, -np.inf)
             top = g.argmax(axis=1)
             floor = g[np.arange(r.size), top] - self._err(r, c.pos_by_mean[c0 + top], _U64) \
                 - self._err_row(r, _U64)
@@ -1160,24 +1156,17 @@ def _scan_tiles(kernels, rows_d, tile_at, tile_first, tile_stop, runs):
         firsts = tile_first[t0:t1]
         at_col = np.minimum(firsts[:, None] + np.arange(width), c.cols.size - 1)
         right = c.right_by_mean(np.float32)
-        g = np.full((n_tiles, _TILE_ROWS, width), -np.inf, dtype=np.float32)
+        g = np.empty((n_tiles, _TILE_ROWS, width), dtype=np.float32)
         for t, (c0, c1) in enumerate(zip(firsts.tolist(), tile_stop[t0:t1].tolist(),
                                          strict=True)):
             if c1 > c0:
                 np.matmul(left[t], right[:, c0:c1], out=g[t, :, : c1 - c0])
+            g[t, :, c1 - c0 :] = -np.inf
         col_of = c.by_mean[at_col]  # (tiles, width): the columns
         if band is not None:
-            lo, hi = band
-            tile_rows = padded.reshape(n_tiles, _TILE_ROWS)
-            meets = np.flatnonzero((col_of.max(axis=1) - tile_rows.min(axis=1) > lo)
-                                   & (col_of.min(axis=1) - tile_rows.max(axis=1) < hi))
-            # putmask: half the time of copyto(where=) for the same writes
-            if meets.size == n_tiles:  # the usual case: no tile's copy in and out
-                np.putmask(g, _in_band(col_of, tile_rows, lo, hi), -np.inf)
-            elif meets.size:
-                sub = g[meets]
-                np.putmask(sub, _in_band(col_of[meets], tile_rows[meets], lo, hi), -np.inf)
-                g[meets] = sub
+            banned = _in_band(col_of, padded.reshape(n_tiles, _TILE_ROWS), *band)
+            if banned is not None:  # putmask: half the time of copyto(where=), same writes
+                np.putmask(g, banned, -np.inf)
         g = g.reshape(n_tiles * _TILE_ROWS, width)[: rows.size]
         at = np.arange(rows.size)
         best = g.argmax(axis=1)
@@ -1204,8 +1193,11 @@ def _scan_tiles(kernels, rows_d, tile_at, tile_first, tile_stop, runs):
     return j, lo_up, low32, clear, banned
 
 
-def _in_band(cols: np.ndarray, rows: np.ndarray, lo: int, hi: int) -> np.ndarray:
+def _in_band(cols: np.ndarray, rows: np.ndarray, lo: int, hi: int) -> np.ndarray | None:
     """Whether ``lo < cols[..., p] - rows[..., r] < hi``, shaped ``(..., rows, places)``.
+
+    None when no pair can be (the extremes of `cols` and `rows` say so): most window pairs lie
+    apart in the stream.
 
     As one unsigned comparison, ``0 <= lag - lo - 1 < hi - lo - 1``, of lags in int16 when
     every one fits (windows of fewer than 16384 subsequences, whose band lies near them) and in
@@ -1214,8 +1206,12 @@ def _in_band(cols: np.ndarray, rows: np.ndarray, lo: int, hi: int) -> np.ndarray
     compare (int16 a third less time than int32, int32 half that of two int64 comparisons).
     """
     first = rows.astype(np.int64) + (lo + 1)
-    if (hi - lo - 1 < 2**15 and int(cols.max()) < 2**14 and int(cols.min()) >= 0
-            and -(2**14) < int(first.min()) and int(first.max()) < 2**14):
+    col_lo, col_hi, first_lo, first_hi = (int(cols.min()), int(cols.max()), int(first.min()),
+                                          int(first.max()))
+    if col_hi < first_lo or col_lo - first_hi >= hi - lo - 1:
+        return None
+    if hi - lo - 1 < 2**15 and col_lo >= 0 and col_hi < 2**14 and -(2**14) < first_lo \
+            and first_hi < 2**14:
         lag = cols.astype(np.int16)[..., None, :] - first.astype(np.int16)[..., :, None]
         return lag.view(np.uint16) < hi - lo - 1
     lag = cols.astype(np.int32)[..., None, :] - first.astype(np.int32)[..., :, None]

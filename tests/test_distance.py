@@ -424,20 +424,31 @@ def test_subsequence_views_are_sliding_window_views():
 
 
 def test_band_mask_is_the_lag_test_in_either_width():
-    """`_in_band` (int16 lags where they fit, else int32) is ``lo < col - row < hi``."""
+    """`_in_band` (int16 lags where they fit, else int32) is ``lo < col - row < hi``.
+
+    None only when no pair lies in the band.
+    """
     from smcl.distance import _in_band
 
     rng = np.random.default_rng(5)
-    for lo in (-60, 500, -20000, 40000):  # the first two in int16, the others not
+    # (first row, lo, columns near the band): int16, int16, int32 (columns past 2**14), int32
+    # (rows past 2**14), and windows that lie apart
+    for row0, lo, near in ((0, -60, False), (0, 500, False), (0, 40000, True),
+                           (20000, 100, True), (0, 5000, False)):
         hi = lo + 121
+        rows = row0 + rng.integers(0, 2400, size=(3, 32))
         cols = rng.integers(0, 2400, size=(3, 70))
-        rows = rng.integers(0, 2400, size=(3, 32))
-        if abs(lo) > 10000:  # lags near the band as well
-            cols = np.clip(rows[:, :1] + lo + rng.integers(-150, 150, size=(3, 70)), 0, None)
+        if near:
+            cols = rows[:, :1] + lo + rng.integers(-150, 150, size=(3, 70))
         lag = cols[:, None, :] - rows[:, :, None]
-        np.testing.assert_array_equal(_in_band(cols, rows, lo, hi), (lag > lo) & (lag < hi))
-        np.testing.assert_array_equal(_in_band(cols[0], rows[0], lo, hi),
-                                      (lag[0] > lo) & (lag[0] < hi))
+        for got, expected in ((_in_band(cols, rows, lo, hi), (lag > lo) & (lag < hi)),
+                              (_in_band(cols[0], rows[0], lo, hi),
+                               (lag[0] > lo) & (lag[0] < hi))):
+            if lo == 5000:
+                assert got is None and not expected.any()
+            else:
+                assert expected.any()
+                np.testing.assert_array_equal(got, expected)
 
 
 def test_dimensions_together_give_each_dimension_s_answers():
