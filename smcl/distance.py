@@ -760,34 +760,26 @@ class RowTable:
     current window's first are dropped.
     """
 
-    # The fields, as rows of one array per dtype: a rebase moves three arrays, not nine.
-    _FIELDS = {bool: ("known", "lo_exact", "hi_exact"),
-               float: ("lo_low", "lo_up", "lo_out", "hi_low", "hi_up"),
-               np.intp: ("lo_j",)}
+    _FIELDS = (("known", bool), ("lo_low", float), ("lo_up", float), ("lo_j", np.intp),
+               ("lo_exact", bool), ("lo_out", float), ("hi_low", float), ("hi_up", float),
+               ("hi_exact", bool))
 
     def __init__(self) -> None:
         self.first = 0
-        self._set({dtype: np.zeros((len(names), 0), dtype=dtype)
-                   for dtype, names in self._FIELDS.items()})
-
-    def _set(self, blocks: dict) -> None:
-        self._blocks = blocks
-        for dtype, names in self._FIELDS.items():
-            for name, row in zip(names, blocks[dtype], strict=True):
-                setattr(self, name, row)
+        for name, dtype in self._FIELDS:
+            setattr(self, name, np.zeros(0, dtype=dtype))
 
     def rebase(self, first: int, n: int) -> RowTable:
         """Cover positions ``[first, first + n)``, row i at ``first + i``; return self."""
         if first == self.first and n == self.known.size:
             return self
         lo, hi = max(first, self.first), min(first + n, self.first + self.known.size)
-        blocks = {}
-        for dtype, old in self._blocks.items():
-            new = np.zeros((old.shape[0], n), dtype=dtype)
+        for name, dtype in self._FIELDS:
+            new = np.zeros(n, dtype=dtype)
             if hi > lo:
-                new[:, lo - first : hi - first] = old[:, lo - self.first : hi - self.first]
-            blocks[dtype] = new
-        self._set(blocks)
+                old = getattr(self, name)
+                new[lo - first : hi - first] = old[lo - self.first : hi - self.first]
+            setattr(self, name, new)
         self.first = first
         return self
 
