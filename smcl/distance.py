@@ -550,9 +550,8 @@ def motif_extrema_many(
     bulk of a call) run as one set of numpy calls over all their rows: a window pair's kernel
     costs one call's bookkeeping instead of one per dimension.
     """
-    sides = _rows_of([(a, c, mean, std) for a, _, c, mean, std in dims], start)
-    calls = [_Extrema(side, ok_a, c, wanted, all_wanted)
-             for side, (_, ok_a, c, _, _) in zip(sides, dims, strict=True)]
+    calls = [_Extrema(a, ok_a, c, start, wanted, all_wanted, mean, std)
+             for a, ok_a, c, mean, std in dims]
     for group in _by_band([x for x in calls if x.guessing]):
         found = _guess([x.kernel for x in group], [x.rows for x in group],
                        [x.is_wanted for x in group])
@@ -596,10 +595,11 @@ class _Extrema:
     returns `motif_extrema`'s result.
     """
 
-    def __init__(self, side: _Rows, ok_a, c: MotifColumns, wanted, all_wanted) -> None:
+    def __init__(self, a, ok_a, c: MotifColumns, start, wanted, all_wanted, mean, std) -> None:
         self.c, self.all_wanted, self.todo, self.guessing = c, all_wanted, None, False
-        self.rest, self.side = None, side
+        self.rest = None
         self.ok_a = ok_a = np.asarray(ok_a, dtype=bool)
+        self.side = side = _Rows(a, c, start, mean, std)
         na = side.sub.shape[0]
         self.rows = rows = np.flatnonzero(ok_a)
         self.known = known = c.table.rebase(side.start, na)
@@ -695,44 +695,14 @@ def _moments(x: np.ndarray, m: int, mean=None, std=None):
     return mean, std, err
 
 
-def _rows_of(dims: list[tuple], start: int) -> list[_Rows]:
-    """Make the kernel's rows (`_Rows`) of ``(a, columns, mean, std)`` per dimension of w_new.
-
-    The dimensions of a length are put in their columns' units and summed over their sliding
-    windows together, as rows of one array (the same numbers as one at a time: each element
-    alike, each row's cumulative sum sequential).
-    """
-    sides: list = [None] * len(dims)
-    lengths: dict = {}
-    for d, (a, _, _, _) in enumerate(dims):
-        lengths.setdefault(a.shape[0], []).append(d)
-    for at in lengths.values():
-        cs = [dims[d][1] for d in at]
-        units = (np.stack([dims[d][0] for d in at]) - np.array([[c.shift] for c in cs])) \
-            / np.array([[c.scale] for c in cs])
-        m = cs[0].m
-        csum = np.empty((units.shape[0], units.shape[1] + 1))
-        csum[:, 0] = 0.0
-        np.cumsum(units * units, axis=1, out=csum[:, 1:])
-        sum_sq = csum[:, m:] - csum[:, :-m]
-        for k, d in enumerate(at):
-            a, c, mean, std = dims[d]
-            sides[d] = _Rows(a, c, start, mean, std, units[k], sum_sq[k])
-    return sides
-
-
 class _Rows:
-    """One dimension of ``w_new`` in a `MotifColumns`' unit: the kernel's rows.
+    """One dimension of ``w_new`` in a `MotifColumns`' unit: the kernel's rows."""
 
-    `unit` is the dimension shifted and scaled to the columns' unit, `sum_sq` its sliding sums
-    of squares (`_rows_of`).
-    """
-
-    def __init__(self, a: np.ndarray, c: MotifColumns, start: int, mean, std,
-                 unit: np.ndarray, sum_sq: np.ndarray) -> None:
+    def __init__(self, a: np.ndarray, c: MotifColumns, start: int, mean, std) -> None:
         self.start = int(start)
-        self.sub, self.raw = _windows(unit, c.m), _windows(a, c.m)
-        self.sum_sq = sum_sq
+        a_unit = (a - c.shift) / c.scale
+        self.sub, self.raw = _windows(a_unit, c.m), _windows(a, c.m)
+        self.sum_sq = _sliding_sum(a_unit * a_unit, c.m)
         self.series = a
         self._m, self._mean, self._std = c.m, mean, std
         self._moments = None
