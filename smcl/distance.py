@@ -523,7 +523,7 @@ def motif_extrema(
     further from every column's than the smallest distance known (``d >= (mu_i - mu_j)^2 +
     (s_i - s_j)^2``, widened by the moments' rounding) cannot hold it and is skipped; at 0
     nothing comes below. A row that is computed meets only the run of columns whose means are
-    close enough to its own (``d >= (mu_i - mu_j)^2`` again; `_MotifKernel.scan_below`). What
+    close enough to its own (``d >= (mu_i - mu_j)^2`` again; `_scan_below`). What
     was computed stays in ``columns.table``.
 
     Pairs with a flat side enter ``d_max`` through the bound ``d(i, j) <= (mu_i - mu_j)^2 +
@@ -546,9 +546,10 @@ def motif_extrema_many(
     """`motif_extrema` of several dimensions of the same two windows, at once.
 
     `dims` holds one ``(a, ok_a, columns, mean, std)`` per dimension; the result is the list of
-    their `motif_extrema`, the same numbers. The dimensions' float32 scans (`_scan_below`, the
-    bulk of a call) run as one set of numpy calls over all their rows: a window pair's kernel
-    costs one call's bookkeeping instead of one per dimension.
+    their `motif_extrema`, the same numbers. The dimensions' first guesses (`_guess`), the
+    moments' test of their rows (`_could_hold`) and their float32 scans (`_scan_below`, the
+    bulk of a call) run as one set of numpy calls for all of them, not one per dimension; each
+    dimension's preparation and settling (`_Extrema`) stay its own.
     """
     calls = [_Extrema(a, ok_a, c, start, wanted, all_wanted, mean, std)
              for a, ok_a, c, mean, std in dims]
@@ -877,7 +878,7 @@ class _MotifKernel:
     def resolve_min(self, rows: np.ndarray, bounds: np.ndarray) -> None:
         """Make exact the minima of `rows` (known) that are at most `bounds` (one per row).
 
-        A float64 product over each block's run of columns (as in `scan_below`: those whose
+        A float64 product over each block's run of columns (as in `_scan_below`: those whose
         mean allows a distance of at most the block's bound), then the pairs within float64's
         rounding bound of each row's best re-scored exactly on the raw series (ties: the
         smallest column). The run's minimum is the row's when it lies below every column left

@@ -367,7 +367,7 @@ def test_motif_kernel_one_seed_from_a_wide_span_against_the_naive_twin(kind):
 
 @pytest.mark.parametrize("kind", ["walk", "levels"])
 def test_motif_kernel_runs_of_columns_give_every_pair_s_answers(kind):
-    """`scan_below` (runs of columns by mean, rows cut into tiles) and `resolve_min` over runs:
+    """`_scan_below` (runs of columns by mean, rows cut into tiles) and `resolve_min` over runs:
     with a kept window met by later overlapping windows (rows whose runs fell short are
     computed again), the same seeds, d_n and pairs as the full kernel (every pair: want_max)
     and as the naive twin, bit for bit against the former."""
