@@ -45,12 +45,17 @@ from app.scoring import (
     Recognition,
     categorise,
     interactions,
-    most_active,
     score_concept,
 )
 from app.session import Session
 from app.world import WorldConfig
-from smcl.concept_behavior import MODELS, TRIGGERS, ConceptBehavior, ConceptBehaviorConfig
+from smcl.concept_behavior import (
+    MODELS,
+    TRIGGERS,
+    ConceptBehavior,
+    ConceptBehaviorConfig,
+    recognise,
+)
 from smcl.config import LearnerConfig
 from smcl.errors import ConfigError
 from smcl.learner import ConceptLearner
@@ -186,7 +191,7 @@ class TruthLog:
 
 
 class RecognitionLog:
-    """Observer that tallies recognition: the most active concept's label vs the nearest thing.
+    """Observer that tallies recognition: the recognised concept's label vs the nearest thing.
 
     Parameters
     ----------
@@ -197,10 +202,15 @@ class RecognitionLog:
         concept beats the full concept of its own label.
     floor : float
         A concept counts as active above this (Wander's activation).
+    behaviors : list of ConceptBehavior
+        The session's concept behaviors; the one recognising is chosen by
+        `smcl.concept_behavior.recognise` (the most active one when their ``prior`` is 0).
     """
 
-    def __init__(self, labels: dict[str, str], categories: dict[str, str], floor: float) -> None:
+    def __init__(self, labels: dict[str, str], categories: dict[str, str], floor: float,
+                 behaviors) -> None:
         self.labels, self.categories, self.floor = labels, categories, floor
+        self.behaviors = [b for b in behaviors if b.name in labels]
         self.tally = Recognition()
         self.partial_over_full = 0   # steps where a partial won while its basic was active
         self.contested = 0           # steps where a partial and its basic were both active
@@ -215,21 +225,19 @@ class RecognitionLog:
         truth = record.info["nearest_type"]
         if truth == "none":
             return
-        acts = record.activations
-        predicted = most_active(acts, self.labels, floor=self.floor)
-        if predicted is None:
+        winner = recognise(self.behaviors, self.floor)
+        if winner is None:
             return
-        self.tally.add(truth, predicted)
-        winner = max((n for n in acts if n in self.labels and acts[n] > self.floor),
-                     key=lambda n: acts[n])
-        label = self.labels[winner]
-        basics = [n for n in acts if self.labels.get(n) == label
-                  and self.categories.get(n) == "basic" and acts[n] > self.floor]
-        partials = [n for n in acts if self.labels.get(n) == label
-                    and self.categories.get(n) == "partial" and acts[n] > self.floor]
+        label = self.labels[winner.name]
+        self.tally.add(truth, label)
+        active = [b.name for b in self.behaviors if b.activation > self.floor]
+        basics = [n for n in active
+                  if self.labels[n] == label and self.categories.get(n) == "basic"]
+        partials = [n for n in active
+                    if self.labels[n] == label and self.categories.get(n) == "partial"]
         if basics and partials:
             self.contested += 1
-            self.partial_over_full += self.categories.get(winner) == "partial"
+            self.partial_over_full += self.categories.get(winner.name) == "partial"
 
 
 # ---------------------------------------------------------------------- one session each
@@ -344,7 +352,8 @@ def _evaluate(args) -> dict:
         learner.enabled = False
     concept_behaviors = [ConceptBehavior(c, n_s, n_m, cfg.behavior) for c in concepts]
     wander = Wander()
-    log = RecognitionLog(labels, categories, floor=wander.activation)
+    log = RecognitionLog(labels, categories, floor=wander.activation,
+                        behaviors=concept_behaviors)
     recording = _SessionRecording(cfg, session)
     try:
         with Session(cfg.world, seed=session_seed(cfg.seed, session), learner=learner,
@@ -450,6 +459,7 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
                      "horizon": cfg.behavior.horizon,
                      "trigger": cfg.behavior.trigger, "track_length": cfg.behavior.track_length,
                      "scale_quantile": cfg.learner.scale_quantile, "model": cfg.behavior.model,
+                     "prior": cfg.behavior.prior,
                      "exemplars": cfg.learner.exemplars,
                      "exemplar_margin": cfg.learner.exemplar_margin, "grow": cfg.learner.grow,
                      "corner_steps": cfg.corner_steps, "workers": cfg.workers},
@@ -534,6 +544,7 @@ def format_table(result: dict) -> str:
         f"{p.get('exemplars')} (margin {p.get('exemplar_margin')}), horizon: {p['horizon']}, "
         f"CMD d_x quantile: {p.get('scale_quantile')}, merge partials: {p['merge_partials']}, "
         f"adapt: {p.get('adapt', False)}, grow: {p.get('grow', False)}, "
+        f"prior: {p.get('prior', 0)}, "
         f"corner steps: {p.get('corner_steps', 0)}, seed {p['seed']})",
         "",
         f"{'learning session':>16} {'basic (of 4)':>13} {'extra':>6} {'partial':>8} "
@@ -615,6 +626,10 @@ def add_arguments(parser) -> None:
     parser.add_argument("--model", choices=MODELS, default=d.behavior.model,
                         help="what a tracking concept behavior aligns with: the concept's "
                              "exemplars on all sensors, or its center (the paper's concept)")
+    parser.add_argument("--prior", type=float, default=d.behavior.prior,
+                        help="weight of a concept's instance count in recognition: the active "
+                             "concept with the least d - prior * ln(n) recognises (0 = the "
+                             "paper's most active concept)")
     parser.add_argument("--exemplars", type=int, default=d.learner.exemplars,
                         help="instances a concept keeps as exemplars (0 = none, the paper's)")
     parser.add_argument("--exemplar-margin", type=int, default=d.learner.exemplar_margin,
@@ -655,7 +670,8 @@ def config_from_args(args) -> ExperimentConfig:
     if args.workers is not None:
         kwargs["workers"] = args.workers
     behavior = ConceptBehaviorConfig(trigger=args.trigger, horizon=args.horizon or None,
-                                     track_length=args.track_length, model=args.model)
+                                     track_length=args.track_length, model=args.model,
+                                     prior=args.prior)
     return ExperimentConfig(sessions=args.sessions, learn_every=args.learn_every,
                             minutes=args.minutes, learn_minutes=args.learn_minutes,
                             seed=args.seed, memory=args.memory,

@@ -268,23 +268,3 @@ class Recognition:
                 t: dict(sorted(row.items())) for t, row in sorted(self.confusion.items())
             },
         }
-
-
-def most_active(activations: dict[str, float], labels: dict[str, str], *,
-                floor: float) -> str | None:
-    """Return the label of the most active concept behavior above `floor`, or None.
-
-    Parameters
-    ----------
-    activations : dict
-        Behavior name -> activation at one step (fixed behaviors included; they are skipped).
-    labels : dict
-        Concept behavior name -> the concept's label.
-    floor : float
-        Activation a concept must exceed to count (Wander's 0.1).
-    """
-    best, best_a = None, floor
-    for name, a in activations.items():
-        if name in labels and a > best_a:
-            best, best_a = name, a
-    return labels[best] if best is not None else None

@@ -78,9 +78,10 @@ def oracle_concepts(seed: int = 5, minutes: float = 10, per_type: int = 2, pre: 
 
 def evaluate(concepts, labels, config: ConceptBehaviorConfig, seed: int, minutes: float = 10):
     """Run one evaluation session; return (accuracy, samples)."""
-    log = RecognitionLog(labels, {}, floor=0.1)
-    behaviors = [Avoid(), Wander(), *(ConceptBehavior(c, 8, 2, config) for c in concepts)]
-    with Session(seed=seed, behaviors=behaviors, observers=[log]) as s:
+    concept_behaviors = [ConceptBehavior(c, 8, 2, config) for c in concepts]
+    log = RecognitionLog(labels, {}, floor=0.1, behaviors=concept_behaviors)
+    with Session(seed=seed, behaviors=[Avoid(), Wander(), *concept_behaviors],
+                 observers=[log]) as s:
         s.run(minutes=minutes)
     return log.tally.accuracy, log.tally.samples
 

@@ -30,6 +30,7 @@ from app.scoring import Recognition
 from app.session import Session
 from bench.bench_recognition import _Stream
 from smcl.concept_behavior import ConceptBehavior, ConceptBehaviorConfig
+from smcl.concept_behavior import recognise as recognition_winner
 from smcl.config import LearnerConfig
 
 LEARNERS = {
@@ -41,6 +42,7 @@ BEHAVIORS = {
     "track 20, center": ConceptBehaviorConfig(model="center"),
     "track 20, center, h=20": ConceptBehaviorConfig(model="center", horizon=20),
     "track 10, exemplars": ConceptBehaviorConfig(track_length=10),
+    "track 20, exemplars, prior 0": ConceptBehaviorConfig(prior=0.0),
     "track 20, exemplars (default)": ConceptBehaviorConfig(),
     "track 40, exemplars": ConceptBehaviorConfig(track_length=40),
 }
@@ -57,18 +59,18 @@ def evaluation_stream(seed: int, minutes: float = 10) -> tuple[np.ndarray, np.nd
 def recognise(concepts, labels, config, X, kinds, n_sensors=8) -> Recognition:
     """Tally recognition of concept behaviors fed the recorded stream `X`."""
     behaviors = [ConceptBehavior(c, n_sensors, X.shape[1] - n_sensors, config) for c in concepts]
+    label_of = {b.name: labels[c.id] for b, c in zip(behaviors, concepts, strict=True)}
+    floor = Wander().activation
     tally = Recognition()
     for t in range(len(X)):
-        acts = []
         for b in behaviors:
             b.step(X[t, :n_sensors], 0.05 * t)
             b.executed(X[t, n_sensors:])
-            acts.append(b.activation)
-        if kinds[t] == "none" or not acts:
+        if kinds[t] == "none":
             continue
-        best = int(np.argmax(acts))
-        if acts[best] > Wander().activation:
-            tally.add(str(kinds[t]), labels[concepts[best].id])
+        winner = recognition_winner(behaviors, floor)
+        if winner is not None:
+            tally.add(str(kinds[t]), label_of[winner.name])
     return tally
 
 

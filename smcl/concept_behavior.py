@@ -104,6 +104,14 @@ class ConceptBehaviorConfig:
         What ``trigger="track"`` aligns with: the concept's exemplars on all sensors (default) or
         its center on its own sensor dimensions (the paper's concept); see the module docstring.
         The other triggers always replay the center.
+    prior : float
+        ``λ``, how much a concept's frequency counts in recognition (`recognise`): the concept
+        recognised is the active one with the least ``d - λ ln n``, ``n`` its instances. 0 is the
+        paper's reading, the most active concept. Default 1e-5 (ours): a prior that decides only
+        between near-equal distances. Steady wall following is a fixed point of the simulation
+        that the exemplars of several concepts hold exactly (``d = 0`` for all of them), and the
+        paper's rule then picks whichever concept comes first; the prior picks the one met most
+        often. Measured: docs/experiment.md.
     horizon : int or None
         None (the paper): ``d`` is the distance summed since the replay started over the steps
         executed since. An integer H (ours): ``d`` is an exponentially weighted mean with a time
@@ -124,6 +132,7 @@ class ConceptBehaviorConfig:
     horizon: int | None = 1
     track_length: int = 20
     model: str = "exemplars"
+    prior: float = 1e-5
 
     def __post_init__(self) -> None:
         """Reject settings that cannot work."""
@@ -139,7 +148,7 @@ class ConceptBehaviorConfig:
             raise ConfigError(f"track_length must be an integer >= 2, got {self.track_length!r}")
         if not isinstance(self.start_length, int) or self.start_length < 1:
             raise ConfigError(f"start_length must be an integer >= 1, got {self.start_length!r}")
-        for name in ("start_tolerance", "silence_level", "abort_distance"):
+        for name in ("start_tolerance", "silence_level", "abort_distance", "prior"):
             value = getattr(self, name)
             if not np.isfinite(value) or value < 0:
                 raise ConfigError(f"{name} must be a finite number >= 0, got {value!r}")
@@ -151,6 +160,30 @@ def activation_of(mean_distance: float) -> float:
     Written as ``1 / (1 + e^d)``, which is the same number without overflow for large ``d``.
     """
     return float(1.0 / (1.0 + np.exp(min(mean_distance, 700.0))))
+
+
+def recognise(behaviors, floor: float):
+    """Return the concept behavior that recognises what the robot senses now, or None.
+
+    Among the behaviors active above `floor` (Wander's activation), the one with the least
+    ``d - λ ln n``: ``d = ln((1 - a) / a)`` the mean distance its activation ``a`` stands for,
+    ``n`` its concept's instances and ``λ`` its ``config.prior``. With ``prior = 0`` this is the
+    most active one (the paper's rule); the first in order wins an exact tie. The behaviors are
+    expected to share one config.
+    """
+    best, best_score = None, np.inf
+    for b in behaviors:
+        a = b.activation
+        if a <= floor:
+            continue
+        if b.config.prior == 0:
+            score = -a
+        else:
+            n = max(float(getattr(b.concept, "n", 1)), 1.0)
+            score = float(np.log((1.0 - a) / a)) - b.config.prior * float(np.log(n))
+        if score < best_score:
+            best, best_score = b, score
+    return best
 
 
 class ConceptBehavior(Behavior):

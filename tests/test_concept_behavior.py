@@ -5,7 +5,12 @@ import numpy as np
 import pytest
 
 from smcl import Arbiter, Behavior, ConfigError, InputError
-from smcl.concept_behavior import ConceptBehavior, ConceptBehaviorConfig, activation_of
+from smcl.concept_behavior import (
+    ConceptBehavior,
+    ConceptBehaviorConfig,
+    activation_of,
+    recognise,
+)
 
 N_S, N_M = 3, 2
 #: the replay that runs forward from a start (the default is "track")
@@ -65,6 +70,37 @@ def test_activation_ranks_the_concept_that_predicts_better():
     both = (ag > 0) & (ab > 0)
     assert both.sum() > 20
     assert np.all(ag[both][5:] > ab[both][5:])
+
+
+def test_recognise_breaks_exact_ties_by_the_prior_and_never_overrules_a_better_fit():
+    # two concepts holding the same signal (as steady wall following is held by several): the
+    # paper's rule takes the first, the prior the one met more often
+    rare, common = bump_concept(1), bump_concept(2)
+    rare.n, common.n = 3, 12
+    signal = np.concatenate([np.zeros(10), rare.center[:, 0]])
+    for prior, expected in ((0.0, 1), (1e-5, 2)):
+        config = ConceptBehaviorConfig(trigger="start_match", horizon=40, prior=prior)
+        bs = [ConceptBehavior(c, N_S, N_M, config) for c in (rare, common)]
+        winners = []
+        for v in signal:
+            for b in bs:
+                b.step(np.array([v, 0.0, 0.0]), 0.0)
+            w = recognise(bs, floor=0.1)
+            winners.append(None if w is None else w.concept.id)
+        assert winners[:10] == [None] * 10  # idle in free space: nothing recognised
+        assert {w for w in winners[10:] if w is not None} == {expected}
+    # a far better fit wins whatever the counts
+    good, bad = bump_concept(1, height=0.8), bump_concept(2, height=0.3)
+    good.n, bad.n = 2, 1000
+    config = ConceptBehaviorConfig(trigger="start_match", horizon=40, prior=1e-5)
+    bs = [ConceptBehavior(c, N_S, N_M, config) for c in (bad, good)]
+    for v in np.concatenate([np.zeros(10), good.center[:, 0]]):
+        for b in bs:
+            b.step(np.array([v, 0.0, 0.0]), 0.0)
+    assert recognise(bs, floor=0.1) is bs[1]
+    assert recognise(bs, floor=0.6) is None  # nothing is active above the floor
+    with pytest.raises(ConfigError, match="prior"):
+        ConceptBehaviorConfig(prior=-1e-5)
 
 
 def test_start_match_for_a_concept_that_starts_active_and_abort():

@@ -87,18 +87,25 @@ def test_short_protocol_learns_labelled_concepts_and_scores_recognition(learned,
     assert "recognition accuracy" in experiment.format_table(result)
 
 
-def test_recognition_comes_from_the_concepts_real_activations(learned):
-    """Run an evaluation session, recording every activation, and recount by hand."""
+@pytest.mark.parametrize("prior", [0.0, 1e-5])
+def test_recognition_comes_from_the_concepts_real_activations(learned, prior):
+    """Run an evaluation session, recording every activation, and recount by hand.
+
+    With ``prior = 0`` the most active concept recognises (the paper); otherwise the active one
+    with the least ``d - prior ln n``, ``d`` recovered from the activation ``1 / (1 + e^d)``.
+    """
     learner, _, _, scores = learned
     labels = {f"concept-{s.id}": s.label for s in scores}
+    counts = {f"concept-{c.id}": c.n for c in learner.long_term}
     from app.behaviors import Avoid, Wander
-    from smcl.concept_behavior import ConceptBehavior
+    from smcl.concept_behavior import ConceptBehavior, ConceptBehaviorConfig
 
     rec = Records()
-    log = RecognitionLog(labels, {}, floor=0.1)
-    behaviors = [Avoid(), Wander(), *(ConceptBehavior(c, 8, 2) for c in learner.long_term)]
-    with Session(CFG.world, seed=session_seed(CFG.seed, 2), behaviors=behaviors,
-                 observers=[rec, log]) as s:
+    config = ConceptBehaviorConfig(prior=prior)
+    concepts = [ConceptBehavior(c, 8, 2, config) for c in learner.long_term]
+    log = RecognitionLog(labels, {}, floor=0.1, behaviors=concepts)
+    with Session(CFG.world, seed=session_seed(CFG.seed, 2),
+                 behaviors=[Avoid(), Wander(), *concepts], observers=[rec, log]) as s:
         s.run(minutes=2)
     samples = correct = 0
     for acts, t in zip(rec.activations, rec.truth, strict=True):
@@ -106,7 +113,12 @@ def test_recognition_comes_from_the_concepts_real_activations(learned):
         if t == "none" or not active:
             continue
         samples += 1
-        correct += labels[max(active, key=active.get)] == t
+        if prior == 0:
+            winner = max(active, key=active.get)
+        else:
+            winner = min(active, key=lambda n: np.log(1 / active[n] - 1)
+                         - prior * np.log(counts[n]))
+        correct += labels[winner] == t
     assert samples == log.tally.samples > 0
     assert correct == log.tally.correct
 

@@ -5,7 +5,6 @@ from app.scoring import (
     Recognition,
     categorise,
     interactions,
-    most_active,
     score_concept,
 )
 
@@ -57,11 +56,7 @@ def test_labels_and_categories():
     assert cats == {1: "basic", 2: "partial", 3: "extra", 4: "duplicate", 5: "unlabelled"}
 
 
-def test_recognition_tally_and_most_active():
-    labels = {"concept-1": "wall", "concept-2": "cube"}
-    assert most_active({"wander": 0.1, "avoid": 1.0, "concept-1": 0.3, "concept-2": 0.45},
-                       labels, floor=0.1) == "cube"
-    assert most_active({"wander": 0.1, "concept-1": 0.05}, labels, floor=0.1) is None
+def test_recognition_tally():
     r, other = Recognition(), Recognition()
     r.add("wall", "wall")
     r.add("wall", "cube")
