@@ -598,7 +598,7 @@ class _Extrema:
 
     def __init__(self, a, ok_a, c: MotifColumns, start, wanted, all_wanted, mean, std) -> None:
         self.c, self.all_wanted, self.todo, self.guessing = c, all_wanted, None, False
-        self.rest = None
+        self.rest, self.planning = None, False
         self.ok_a = ok_a = np.asarray(ok_a, dtype=bool)
         self.side = side = _Rows(a, c, start, mean, std)
         na = side.sub.shape[0]
@@ -620,11 +620,11 @@ class _Extrema:
         low_want = float(known.lo_up[have_want].min()) if have_want.size else np.inf
         # a first guess (`_guess`) when most rows are not known yet
         self.guessing = np.count_nonzero(known.known[rows]) < rows.size // 2
-        self.low, self.low_want = low, low_want
+        self.low, self.low_want, self.planning = low, low_want, True
 
     def plan(self) -> None:
         """Choose the rows to scan, once the guess has lowered `low` and `low_want`."""
-        if not hasattr(self, "low_want"):  # nothing to scan
+        if not self.planning:  # nothing to scan
             return
         kernel, known, want, rows, is_wanted = (self.kernel, self.known, self.want, self.rows,
                                                 self.is_wanted)
@@ -644,6 +644,7 @@ class _Extrema:
         self.fresh, self.near, self.low = fresh, self.rest[:0], low
 
     def finish(self) -> tuple[np.ndarray, np.ndarray, float, float]:
+        """Settle the rows that count (`_MotifKernel.settle`); return `motif_extrema`'s result."""
         c, side, known, want, low = self.c, self.side, self.known, self.want, self.low
         high = -np.inf
         if self.rows.size and c.cols.size:
