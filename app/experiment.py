@@ -18,7 +18,8 @@ whether long-term memory persists across learning sessions; ``memory`` chooses:
 
 In learning sessions the robot runs Avoid and Wander only, so that what it learns from is the
 fixed behaviors' interaction; in evaluation sessions every long-term concept also runs as a
-behavior (``smcl.concept_behavior``) and the most active one is compared with the nearest thing.
+behavior (``smcl.concept_behavior``) and the one recognising (`recognise`: the most active one,
+with a prior by instance count) is compared with the nearest thing.
 
 Ground truth (types, ids, distances) is collected by an observer for scoring only; the learner
 and the behaviors get nothing but the sensorimotor vector.
@@ -571,7 +572,7 @@ def format_table(result: dict) -> str:
         f"{(f'{100 * acc:.1f}%' if acc is not None else 'n/a'):>10}{'83.7%':>10}",
         f"{'recognition samples':>24}{result['recognition']['samples']:>10}",
         "",
-        "confusion (rows: nearest thing, columns: most active concept's label)",
+        "confusion (rows: nearest thing, columns: recognising concept's label)",
     ]
     conf = result["recognition"]["confusion"]
     cols = sorted({c for row in conf.values() for c in row} | set(TYPES))
@@ -581,7 +582,7 @@ def format_table(result: dict) -> str:
         lines.append(f"{t:>10}" + "".join(f"{row.get(c, 0):>10}" for c in cols))
     pof = result["partial_over_full"]
     if pof["contested_steps"]:
-        lines.append(f"\npartial concept out-activated its full concept in {pof['steps']} of "
+        lines.append(f"\npartial concept recognised over its full concept in {pof['steps']} of "
                      f"{pof['contested_steps']} contested steps ({100 * pof['share']:.1f}%)")
     lines.append(f"\nsimulated {result['sim_seconds'] / 60:.0f} min in "
                  f"{result['wall_seconds']:.1f} s wall")

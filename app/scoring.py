@@ -36,7 +36,8 @@ basic / partial
     concepts of the same type are *duplicates*.
 recognition accuracy
     Over the evaluation steps with a thing in sensing range and a concept active above Wander, the
-    share of steps at which the most active concept's label is the nearest thing's type.
+    share of steps at which the recognising concept's label is the nearest thing's type (the
+    most active concept with ``prior = 0``; `smcl.concept_behavior.recognise`).
 """
 
 from __future__ import annotations
