@@ -5,7 +5,8 @@ For each learner setting, the learning session of each experiment seed is run ex
 experiment's way (`app.experiment.score_long_term`), and every concept-behavior setting is scored
 on the same recorded Avoid + Wander evaluation streams: each step's sensors go to every concept
 behavior, the executed command to ``executed``, and recognition is tallied as `RecognitionLog`
-tallies it (the most active concept above Wander's 0.1 vs the nearest thing's type).
+tallies it (the concept `smcl.concept_behavior.recognise` picks among those above Wander's
+0.1, the most active one with ``prior=0``, vs the nearest thing's type).
 
 Offline, the concept behaviors never drive, so this is the experiment's recognition only where
 they would not have won the arbiter; during encounters Avoid (activation 1) always wins, so the
@@ -29,8 +30,7 @@ from app.experiment import ExperimentConfig, _learn
 from app.scoring import Recognition
 from app.session import Session
 from bench.bench_recognition import _Stream
-from smcl.concept_behavior import ConceptBehavior, ConceptBehaviorConfig
-from smcl.concept_behavior import recognise as recognition_winner
+from smcl.concept_behavior import ConceptBehavior, ConceptBehaviorConfig, recognise
 from smcl.config import LearnerConfig
 
 LEARNERS = {
@@ -56,7 +56,7 @@ def evaluation_stream(seed: int, minutes: float = 10) -> tuple[np.ndarray, np.nd
     return np.array(log.sm), np.array(log.kinds)
 
 
-def recognise(concepts, labels, config, X, kinds, n_sensors=8) -> Recognition:
+def tally_stream(concepts, labels, config, X, kinds, n_sensors=8) -> Recognition:
     """Tally recognition of concept behaviors fed the recorded stream `X`."""
     behaviors = [ConceptBehavior(c, n_sensors, X.shape[1] - n_sensors, config) for c in concepts]
     label_of = {b.name: labels[c.id] for b, c in zip(behaviors, concepts, strict=True)}
@@ -68,7 +68,7 @@ def recognise(concepts, labels, config, X, kinds, n_sensors=8) -> Recognition:
             b.executed(X[t, n_sensors:])
         if kinds[t] == "none":
             continue
-        winner = recognition_winner(behaviors, floor)
+        winner = recognise(behaviors, floor)
         if winner is not None:
             tally.add(str(kinds[t]), label_of[winner.name])
     return tally
@@ -95,7 +95,7 @@ def main() -> None:
             for concepts, labels in sets:
                 tally = Recognition()
                 for X, kinds in streams:
-                    tally.merge(recognise(concepts, labels, behavior, X, kinds))
+                    tally.merge(tally_stream(concepts, labels, behavior, X, kinds))
                 accs.append(tally.accuracy or 0.0)
             mean = float(np.mean(accs))
             base = mean if base is None else base

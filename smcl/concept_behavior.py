@@ -162,15 +162,36 @@ def activation_of(mean_distance: float) -> float:
     return float(1.0 / (1.0 + np.exp(min(mean_distance, 700.0))))
 
 
-def recognise(behaviors, floor: float):
+def recognise(behaviors, floor: float) -> ConceptBehavior | None:
     """Return the concept behavior that recognises what the robot senses now, or None.
 
     Among the behaviors active above `floor` (Wander's activation), the one with the least
     ``d - λ ln n``: ``d = ln((1 - a) / a)`` the mean distance its activation ``a`` stands for,
-    ``n`` its concept's instances and ``λ`` its ``config.prior``. With ``prior = 0`` this is the
-    most active one (the paper's rule); the first in order wins an exact tie. The behaviors are
-    expected to share one config.
+    ``n`` its concept's instances (``concept.n``; 1 for a concept without a count) and ``λ``
+    the behaviors' ``config.prior``. With ``prior = 0`` this is the most active one (the paper's
+    rule); the first in order wins an exact tie.
+
+    Parameters
+    ----------
+    behaviors : iterable of ConceptBehavior
+        The concept behaviors, all with the same ``config.prior``.
+    floor : float
+        A behavior counts as active above this.
+
+    Returns
+    -------
+    ConceptBehavior or None
+        None when no behavior is active.
+
+    Raises
+    ------
+    ConfigError
+        If the behaviors' priors differ: ``-a`` and ``d - λ ln n`` are not on one scale.
     """
+    behaviors = list(behaviors)
+    if len({b.config.prior for b in behaviors}) > 1:
+        raise ConfigError("the concept behaviors given to recognise must share one prior, got "
+                          f"{sorted({b.config.prior for b in behaviors})}")
     best, best_score = None, np.inf
     for b in behaviors:
         a = b.activation

@@ -37,6 +37,7 @@ __all__ = [
     "PairExtrema",
     "RowTable",
     "motif_extrema",
+    "motif_extrema_many",
     "pointwise_distance",
     "mean_distance",
     "sliding_distance",

@@ -311,7 +311,7 @@ class _Thresholds:
 
     They are made when first asked for, or several at once by `kernels(dims)` (one batched
     kernel call, `motif_extrema_many`: the seeding dimensions of a pair are all computed).
-    `kernel(k)` runs `motif_extrema` for dimension k (and ``d_x`` from the lattice when
+    `kernel(k)` runs `motif_extrema_many` on dimension k alone (and ``d_x`` from the lattice when
     `scale_quantile` < 1) and returns its rows, their columns and the threshold of line 12, or
     None when no pair is allowed; `get(k)` the threshold alone. The kernel is exact, so when a
     dimension is computed, or whether it is at all, changes no number.

@@ -72,7 +72,7 @@ def test_activation_ranks_the_concept_that_predicts_better():
     assert np.all(ag[both][5:] > ab[both][5:])
 
 
-def test_recognise_breaks_exact_ties_by_the_prior_and_never_overrules_a_better_fit():
+def test_recognise_breaks_exact_ties_by_the_prior():
     # two concepts holding the same signal (as steady wall following is held by several): the
     # paper's rule takes the first, the prior the one met more often
     rare, common = bump_concept(1), bump_concept(2)
@@ -89,16 +89,28 @@ def test_recognise_breaks_exact_ties_by_the_prior_and_never_overrules_a_better_f
             winners.append(None if w is None else w.concept.id)
         assert winners[:10] == [None] * 10  # idle in free space: nothing recognised
         assert {w for w in winners[10:] if w is not None} == {expected}
-    # a far better fit wins whatever the counts
-    good, bad = bump_concept(1, height=0.8), bump_concept(2, height=0.3)
-    good.n, bad.n = 2, 1000
-    config = ConceptBehaviorConfig(trigger="start_match", horizon=40, prior=1e-5)
-    bs = [ConceptBehavior(c, N_S, N_M, config) for c in (bad, good)]
-    for v in np.concatenate([np.zeros(10), good.center[:, 0]]):
-        for b in bs:
-            b.step(np.array([v, 0.0, 0.0]), 0.0)
-    assert recognise(bs, floor=0.1) is bs[1]
-    assert recognise(bs, floor=0.6) is None  # nothing is active above the floor
+
+
+def test_recognise_weighs_the_prior_against_the_distance():
+    """The concept met 100 times beats a nearer one exactly while d2 - d1 < prior * ln 100."""
+    def stub(cid, d, n, prior):
+        return SimpleNamespace(activation=activation_of(d), concept=SimpleNamespace(id=cid, n=n),
+                               config=ConceptBehaviorConfig(prior=prior))
+
+    edge = 1e-5 * np.log(100)  # 4.6e-5
+    for gap, expected in ((0.9 * edge, 2), (1.1 * edge, 1)):
+        near, common = stub(1, 0.01, 1, 1e-5), stub(2, 0.01 + gap, 100, 1e-5)
+        assert recognise([near, common], floor=0.1).concept.id == expected
+        # the paper's rule: the nearer one, whatever the counts
+        near, common = stub(1, 0.01, 1, 0.0), stub(2, 0.01 + gap, 100, 0.0)
+        assert recognise([near, common], floor=0.1).concept.id == 1
+    # below the floor nothing counts; a concept without a count weighs as one instance
+    assert recognise([stub(1, 3.0, 5, 1e-5)], floor=0.1) is None
+    nameless = SimpleNamespace(activation=0.5, concept=SimpleNamespace(id=3),
+                               config=ConceptBehaviorConfig())
+    assert recognise([nameless, stub(4, 0.0, 1, 1e-5)], floor=0.1) is nameless
+    with pytest.raises(ConfigError, match="share one prior"):
+        recognise([stub(1, 0.0, 1, 0.0), stub(2, 0.0, 1, 1e-5)], floor=0.1)
     with pytest.raises(ConfigError, match="prior"):
         ConceptBehaviorConfig(prior=-1e-5)
 

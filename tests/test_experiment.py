@@ -116,8 +116,8 @@ def test_recognition_comes_from_the_concepts_real_activations(learned, prior):
         if prior == 0:
             winner = max(active, key=active.get)
         else:
-            winner = min(active, key=lambda n: np.log(1 / active[n] - 1)
-                         - prior * np.log(counts[n]))
+            winner = min(active, key=lambda n: np.log((1 - active[n]) / active[n])
+                         - prior * np.log(max(counts[n], 1)))
         correct += labels[winner] == t
     assert samples == log.tally.samples > 0
     assert correct == log.tally.correct
