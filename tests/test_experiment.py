@@ -87,6 +87,34 @@ def test_short_protocol_learns_labelled_concepts_and_scores_recognition(learned,
     assert "recognition accuracy" in experiment.format_table(result)
 
 
+def test_partial_over_full_counts_steps_where_both_are_active():
+    """A step is contested when a partial and the basic concept of the winner's label are active."""
+    from smcl.concept_behavior import ConceptBehaviorConfig
+
+    config = ConceptBehaviorConfig(prior=0.0)
+
+    def behavior(cid, a):
+        return SimpleNamespace(name=f"concept-{cid}", activation=a, config=config,
+                               concept=SimpleNamespace(id=cid, n=1))
+
+    labels = {"concept-1": "cube", "concept-2": "cube", "concept-3": "wall"}
+    categories = {"concept-1": "basic", "concept-2": "partial", "concept-3": "basic"}
+    full, part, wall = behavior(1, 0.0), behavior(2, 0.0), behavior(3, 0.0)
+    log = RecognitionLog(labels, categories, floor=0.1, behaviors=[full, part, wall])
+    steps = [  # (full, partial, wall activations, truth)
+        (0.40, 0.45, 0.20, "cube"),   # contested, the partial wins
+        (0.45, 0.40, 0.20, "cube"),   # contested, the full one wins
+        (0.45, 0.05, 0.20, "cube"),   # the partial is not active: not contested
+        (0.20, 0.30, 0.45, "wall"),   # the wall wins: no cube contest
+        (0.40, 0.45, 0.20, "none"),   # nothing in range: not counted at all
+    ]
+    for a_full, a_part, a_wall, truth in steps:
+        full.activation, part.activation, wall.activation = a_full, a_part, a_wall
+        log.on_step(None, SimpleNamespace(info={"nearest_type": truth}), [])
+    assert (log.contested, log.partial_over_full) == (2, 1)
+    assert log.tally.samples == 4 and log.tally.correct == 4
+
+
 @pytest.mark.parametrize("prior", [0.0, 1e-5])
 def test_recognition_comes_from_the_concepts_real_activations(learned, prior):
     """Run an evaluation session, recording every activation, and recount by hand.
