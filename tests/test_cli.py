@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import re
@@ -243,12 +244,17 @@ def test_a_signal_mid_run_leaves_a_verifiable_recording(tmp_path, signum):
 
 
 def _stop(proc):
+    """SIGINT `proc` and wait; if it hangs, kill it and what it started (no server outlives a
+    failed test to load the machine for the tests after it)."""
+    tree = descendants(proc.pid)
     proc.send_signal(signal.SIGINT)
     try:
         proc.wait(timeout=30)
     finally:
         if proc.poll() is None:
-            proc.kill()
+            for pid in tree:
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(pid, signal.SIGKILL)
             proc.wait()
 
 
