@@ -184,16 +184,22 @@ def main(argv: list[str] | None = None) -> int:
 
 @contextlib.contextmanager
 def _interruptible() -> Iterator[None]:
-    """Turn SIGTERM into KeyboardInterrupt, like SIGINT, so that a run always ends cleanly."""
+    """Turn SIGINT and SIGTERM into KeyboardInterrupt, so that a run always ends cleanly.
+
+    SIGINT is set too because a process started in the background by a non-interactive shell
+    inherits it ignored, and Python then never raises KeyboardInterrupt for it.
+    """
 
     def _raise(signum: int, frame: Any) -> None:
         raise KeyboardInterrupt(signal.Signals(signum).name)
 
-    previous = signal.signal(signal.SIGTERM, _raise)
+    held = (signal.SIGINT, signal.SIGTERM)
+    previous = {s: signal.signal(s, _raise) for s in held}
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for s, handler in previous.items():
+            signal.signal(s, handler)
 
 
 class Pace:
