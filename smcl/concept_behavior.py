@@ -189,19 +189,21 @@ def recognise(behaviors, floor: float) -> ConceptBehavior | None:
         If the behaviors' priors differ: ``-a`` and ``d - λ ln n`` are not on one scale.
     """
     behaviors = list(behaviors)
-    if len({b.config.prior for b in behaviors}) > 1:
+    priors = {b.config.prior for b in behaviors}
+    if len(priors) > 1:
         raise ConfigError("the concept behaviors given to recognise must share one prior, got "
-                          f"{sorted({b.config.prior for b in behaviors})}")
+                          f"{sorted(priors)}")
+    prior = priors.pop() if priors else 0.0
     best, best_score = None, np.inf
     for b in behaviors:
         a = b.activation
         if a <= floor:
             continue
-        if b.config.prior == 0:
+        if prior == 0:
             score = -a
         else:
             n = max(float(getattr(b.concept, "n", 1)), 1.0)
-            score = float(np.log((1.0 - a) / a)) - b.config.prior * float(np.log(n))
+            score = float(np.log((1.0 - a) / a)) - prior * float(np.log(n))
         if score < best_score:
             best, best_score = b, score
     return best
