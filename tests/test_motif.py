@@ -162,6 +162,28 @@ def test_rest_level_flat_stretches_are_trivial_and_steady_levels_are_not():
     assert not noisy.flat.any()  # no value repeats: no rest level
 
 
+@pytest.mark.parametrize("kind", ["noise", "offset", "steps"])
+def test_window_moments_are_numpys_to_the_bit(kind):
+    """`Window.cut`'s subsequence means and deviations: those of numpy's mean and std over the
+    sliding view, bit for bit and in its layout (the learner's numbers rest on them)."""
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        x = rng.standard_normal((600, 4)) * 10.0 ** rng.uniform(-3, 3)
+        if kind == "offset":
+            x += 1e6
+        elif kind == "steps":
+            x = np.round(x, 1) * (rng.random((600, 1)) < 0.5)
+        for w_hat in (1, 7, 24):
+            w = Window.cut(x, 0, 300, w_hat=w_hat, flat_tol=0.1, trivial="rest")
+            subs = sliding_window_view(x, w_hat, axis=0)
+            mean, std = subs.mean(axis=2).T, subs.std(axis=2).T
+            assert w.sub_mean.tobytes("A") == mean.tobytes("A")
+            assert w.sub_std.tobytes("A") == std.tobytes("A")
+            assert w.sub_mean.strides == mean.strides and w.sub_std.strides == std.strides
+
+
 def test_seed_span_keeps_motifs_at_the_change_point(stream):
     occ = stream.of_type("sm0")
     w = _window(stream.X, occ[0].start + 10)
