@@ -398,6 +398,7 @@ class RSST:
         }
         self._out = np.zeros((self.lag + 1, d))
         self._runmax = np.zeros(d)
+        self._scored_to = 0  # one past the newest sample scored
         self.n_seen = 0
 
     def update(self, x) -> np.ndarray | None:
@@ -434,6 +435,10 @@ class RSST:
         if t < self._span:
             return None
         return self._out[t % len(self._out)].copy()
+
+    def _scored(self, t: int) -> np.ndarray:
+        """Return the scores of samples ``t`` .. the newest scored, as `update` will return them."""
+        return self._out[np.arange(t, self._scored_to) % len(self._out)]
 
     def _process_block(self, s: int) -> None:
         """Analyse the windows that ended in the block closing at sample `s`; score them."""
@@ -480,6 +485,7 @@ class RSST:
                 score[i] = np.divide(score[i], self._runmax, out=np.zeros(d),
                                      where=self._runmax > 0)
         self._out[ts % len(self._out)] = np.clip(score, 0.0, 1.0)
+        self._scored_to = int(ts[-1]) + 1
 
 
 # ---------------------------------------------------------------------------------- batch
@@ -678,14 +684,20 @@ class ChangeDetector:
         c = self.config
         self._shift = (c.change_window - 1) // 2
         self.lag = self.rsst.lag + 2 * c.peak_window - 1 + self._shift
-        self._recent = np.zeros((c.change_window, self.n_dims))
         self._n_scored = 0
+        self._tail = np.zeros((0, self.n_dims))  # the last w_c - 1 scores (fewer at first)
+        # the aggregates of the samples RSST has scored and `update` not yet returned
+        self._first, self._agg, self._agg_rows = 0, np.zeros((0, self.n_dims)), []
+        self._agg_list: list[list[float]] = []
+        self._above: list[list[bool]] = []
+        self._any_above: list[bool] = []
         self.last_scores: np.ndarray | None = None
         self.last_aggregate: np.ndarray | None = None
         self.last_scored_t: int | None = None
         self._search: dict | None = None
-        self._quiet_until = np.full(self.n_dims, -1)  # per dim: no trigger at times <= this
-        self._armed = np.ones(self.n_dims, dtype=bool)
+        self._quiet_until = [-1] * self.n_dims  # per dim: no trigger at times <= this
+        self._armed = [True] * self.n_dims
+        self._disarmed: list[int] = []
 
     def update(self, x) -> ChangePoint | None:
         """Take one sample; return a `ChangePoint` when one is announced.
@@ -700,41 +712,85 @@ class ChangeDetector:
             return None
         return self._step(scores, self.rsst.n_seen - 1 - self.rsst.lag)
 
+    def _aggregate(self, t: int) -> None:
+        """Aggregate the scores RSST holds from sample `t` on, for the updates that return them.
+
+        RSST scores a block of samples at once; their trailing means over ``w_c`` are computed
+        together here, ``agg[b] = sum(ring) / w_c`` with the sum taken over the ring of the last
+        ``w_c`` scores in the order of its slots (score ``q`` sits in slot ``q % w_c``), as
+        ``np.add.reduce(ring, axis=0)`` takes it: the same numbers as one reduction per sample
+        (tested against a per-sample twin). So are their comparisons with ``T_c``, as lists
+        for `_step`'s per-sample logic in Python (ten dimensions: cheaper than numpy calls).
+        """
+        w_c, thr = self.config.change_window, self.config.change_threshold
+        new = self.rsst._scored(t)
+        hist = np.concatenate([self._tail, new])  # scores q0 - len(tail) .. q0 + B - 1
+        q0, n_new = self._n_scored, new.shape[0]
+        q = q0 + np.arange(n_new)
+        agg = np.empty_like(new)
+        full = q >= w_c - 1
+        if full.any():
+            q_full = q[full, None]
+            slot_q = q_full - (q_full - np.arange(w_c)) % w_c  # the score in each slot
+            agg[full] = np.add.reduce(hist[slot_q - (q0 - self._tail.shape[0])], axis=1) / w_c
+        for b in np.flatnonzero(~full).tolist():  # the first w_c - 1: slots 0 .. q
+            agg[b] = np.add.reduce(hist[: q[b] + 1], axis=0) / (q[b] + 1)
+        self._tail = hist[max(0, hist.shape[0] - (w_c - 1)) :].copy()
+        above = agg > thr
+        self._first, self._agg, self._agg_rows = t, agg, list(agg)
+        self._agg_list, self._above = agg.tolist(), above.tolist()
+        self._any_above = above.any(axis=1).tolist()
+
     def _step(self, scores: np.ndarray, t: int) -> ChangePoint | None:
         """Aggregate the scores of sample `t`, threshold, follow the peak, announce."""
         c = self.config
-        self._recent[self._n_scored % c.change_window] = scores
+        b = t - self._first
+        if not 0 <= b < len(self._agg_rows):
+            self._aggregate(t)
+            b = 0
         self._n_scored += 1
-        n = min(self._n_scored, c.change_window)
-        agg = np.add.reduce(self._recent[:n], axis=0) / n  # .mean(axis=0), without its wrapper
-        self.last_scores, self.last_aggregate, self.last_scored_t = scores, agg, t
-        above = agg > c.change_threshold
-        # a disarmed dimension re-arms once it is quiet and below the threshold
-        self._armed |= ~above & (t > self._quiet_until)
-        live = above & self._armed
+        self.last_scores, self.last_aggregate, self.last_scored_t = scores, self._agg_rows[b], t
+        armed, quiet = self._armed, self._quiet_until
         search = self._search
-        if search is None:
-            if not live.any():
+        if not self._any_above[b]:  # nothing above: only re-arming
+            if self._disarmed:
+                # a disarmed dimension re-arms once it is quiet and below the threshold
+                for k in [k for k in self._disarmed if t > quiet[k]]:
+                    armed[k] = True
+                    self._disarmed.remove(k)
+            if search is None:
                 return None
-            self._search = {"start": t, "best_t": t, "best": float(agg[live].max()),
-                            "dims": live.copy()}
-            return None
-        if live.any():
-            search["dims"] |= live
-            peak = float(agg[live].max())
-            if peak > search["best"]:
-                search["best"], search["best_t"] = peak, t
+            live = []
+        else:
+            above, agg = self._above[b], self._agg_list[b]
+            for k in [k for k in self._disarmed if not above[k] and t > quiet[k]]:
+                armed[k] = True
+                self._disarmed.remove(k)
+            live = [k for k in range(self.n_dims) if above[k] and armed[k]]
+            if search is None:
+                if not live:
+                    return None
+                best = max(agg[k] for k in live)
+                self._search = {"start": t, "best_t": t, "best": best, "dims": set(live)}
+                return None
+            search["dims"].update(live)
+            if live:
+                peak = max(agg[k] for k in live)
+                if peak > search["best"]:
+                    search["best"], search["best_t"] = peak, t
         if t - search["best_t"] < c.peak_window and t - search["start"] < 2 * c.peak_window - 1:
             return None
         return self._announce()
 
     def _announce(self) -> ChangePoint:
         search, self._search = self._search, None
-        dims = search["dims"]
-        self._armed &= ~dims
-        self._quiet_until[dims] = search["best_t"] + self.config.refractory
-        return ChangePoint(t=search["best_t"] - self._shift,
-                           dims=tuple(int(i) for i in np.flatnonzero(dims)),
+        dims = sorted(search["dims"])
+        for k in dims:
+            if self._armed[k]:
+                self._armed[k] = False
+                self._disarmed.append(k)
+            self._quiet_until[k] = search["best_t"] + self.config.refractory
+        return ChangePoint(t=search["best_t"] - self._shift, dims=tuple(dims),
                            score=search["best"])
 
     def flush(self) -> ChangePoint | None:

@@ -4,14 +4,15 @@
 it builds ``B(t)`` from ``seq(t-n) .. seq(t-1)`` and ``A(t)`` from ``r(t+g) .. r(t+g+n-1)``,
 takes a full `numpy.linalg.svd` of each and measures every angle by an explicit projection.
 It implements the same reading as `smcl.change_point` (both ``rsst_variant`` values and
-``shape_stride``), so the two must agree.
+``shape_stride``), so the two must agree. `NaiveAnnouncer` is `ChangeDetector`'s aggregation
+and announcement one sample at a time, in numpy arrays.
 """
 
 import numpy as np
 
 from smcl.config import LearnerConfig
 
-__all__ = ["naive_rsst", "naive_window_stats"]
+__all__ = ["NaiveAnnouncer", "naive_rsst", "naive_window_stats"]
 
 
 def _seq(x, q, w):
@@ -143,3 +144,48 @@ def naive_rsst(X, config=None):
             score = max(shape, lev / (1 + lev), spr / (1 + spr))
             out[t, j] = 0.0 if both_silent else score
     return np.clip(out, 0.0, 1.0)
+
+
+class NaiveAnnouncer:
+    """`ChangeDetector`'s announcer fed one sample's RSST scores at a time (numpy arrays).
+
+    ``step(scores, t)`` returns ``(t, dims, score)`` of an announcement, or None; ``aggregate``
+    is the sample's trailing mean, ``np.add.reduce`` of the ring of the last ``w_c`` scores.
+    """
+
+    def __init__(self, config, d):
+        self.c, self.d = config, d
+        self.recent = np.zeros((config.change_window, d))
+        self.n = 0
+        self.search = None
+        self.quiet = np.full(d, -1)
+        self.armed = np.ones(d, dtype=bool)
+        self.aggregate = None
+
+    def step(self, scores, t):
+        c = self.c
+        self.recent[self.n % c.change_window] = scores
+        self.n += 1
+        n = min(self.n, c.change_window)
+        agg = self.aggregate = np.add.reduce(self.recent[:n], axis=0) / n
+        above = agg > c.change_threshold
+        self.armed |= ~above & (t > self.quiet)
+        live = above & self.armed
+        if self.search is None:
+            if live.any():
+                self.search = {"start": t, "best_t": t, "best": float(agg[live].max()),
+                               "dims": live.copy()}
+            return None
+        if live.any():
+            self.search["dims"] |= live
+            peak = float(agg[live].max())
+            if peak > self.search["best"]:
+                self.search["best"], self.search["best_t"] = peak, t
+        s = self.search
+        if t - s["best_t"] < c.peak_window and t - s["start"] < 2 * c.peak_window - 1:
+            return None
+        self.search = None
+        self.armed &= ~s["dims"]
+        self.quiet[s["dims"]] = s["best_t"] + c.refractory
+        shift = (c.change_window - 1) // 2
+        return s["best_t"] - shift, tuple(int(k) for k in np.flatnonzero(s["dims"])), s["best"]

@@ -230,6 +230,37 @@ def test_one_long_excursion_is_one_change_and_other_dims_stay_armed():
     assert abs(found[0].t - 300) <= 12 and abs(found[1].t - 400) <= 3
 
 
+@pytest.mark.parametrize("config", [
+    LearnerConfig(),
+    LearnerConfig(stream_block=1, change_window=3),
+    LearnerConfig(stream_block=7, change_window=1, refractory=5, peak_window=3),
+    LearnerConfig(stream_block=16, change_window=9, refractory=200, change_threshold=0.3),
+], ids=["default", "block1", "block7", "block16"])
+def test_announcer_is_its_per_sample_twin(config):
+    """The aggregates, computed a block of RSST's scores at a time, and the announcements:
+    those of the announcer one sample at a time in numpy (tests/_naive_rsst.py), bit for bit,
+    on planted changes and a long excursion."""
+    from _naive_rsst import NaiveAnnouncer
+
+    X, _ = planted_changes(1500, 6, n_changes=8, min_gap=100, n_silent=1, seed=12)
+    X[900:, 2] += 0.02 * np.arange(600)
+    det, twin = ChangeDetector(config, n_dims=6), NaiveAnnouncer(config, 6)
+    announced = 0
+    for s, x in enumerate(X):
+        cp = det.update(x)
+        if det.last_scored_t != (s - det.rsst.lag if s - det.rsst.lag >= det.rsst._span
+                                 else None):
+            raise AssertionError(f"sample {s}: scored {det.last_scored_t}")
+        if det.last_scored_t is None:
+            assert cp is None
+            continue
+        want = twin.step(det.last_scores, det.last_scored_t)
+        assert det.last_aggregate.tobytes() == twin.aggregate.tobytes()
+        assert (None if cp is None else (cp.t, cp.dims, cp.score)) == want
+        announced += cp is not None
+    assert announced >= 5
+
+
 def test_announcements_come_within_the_lag():
     X, _ = planted_changes(900, 10, n_changes=5, seed=8)
     det = ChangeDetector()
