@@ -731,6 +731,12 @@ class RowTable:
     (exact when ``lo_exact``); ``[hi_low, hi_up]`` its largest (exact when ``hi_exact``).
     Windows come in stream order (change points are decided in order): positions before the
     current window's first are dropped.
+
+    The fields are views of buffers that cover more positions than a window has: a later
+    window, which starts further on in the stream, only moves the views (entries no view has
+    covered are still zero). The buffers are made anew, twice a window long, only when the
+    views would leave them or go back. A rebase of the recording's (2900 of them) cost 54 us
+    as nine new arrays and their copies, about 5 us so.
     """
 
     _FIELDS = (("known", bool), ("lo_low", float), ("lo_up", float), ("lo_j", np.intp),
@@ -739,21 +745,40 @@ class RowTable:
 
     def __init__(self) -> None:
         self.first = 0
-        for name, dtype in self._FIELDS:
-            setattr(self, name, np.zeros(0, dtype=dtype))
+        self._origin = 0  # the stream position of the buffers' first entry
+        self._high = 0  # past the last entry of the buffers any view has covered
+        self._buffers = [np.zeros(0, dtype=dtype) for _, dtype in self._FIELDS]
+        self._view(0, 0)
+
+    def _view(self, lo: int, hi: int) -> None:
+        """Point the fields at the buffers' entries ``[lo, hi)``."""
+        for (name, _), buf in zip(self._FIELDS, self._buffers, strict=True):
+            setattr(self, name, buf[lo:hi])
 
     def rebase(self, first: int, n: int) -> RowTable:
         """Cover positions ``[first, first + n)``, row i at ``first + i``; return self."""
-        if first == self.first and n == self.known.size:
+        old_lo, old_n = self.first, self.known.size
+        if first == old_lo and n == old_n:
             return self
-        lo, hi = max(first, self.first), min(first + n, self.first + self.known.size)
-        for name, dtype in self._FIELDS:
-            new = np.zeros(n, dtype=dtype)
+        origin = self._origin
+        if old_lo <= first and first + n - origin <= self._buffers[0].size:
+            # what lies past the old views and was written by an earlier, longer one is cleared
+            a, b = max(old_lo + old_n, first) - origin, min(first + n - origin, self._high)
+            if b > a:
+                for buf in self._buffers:
+                    buf[a:b] = 0
+        else:
+            old = self._buffers
+            self._buffers = [np.zeros(2 * n, dtype=dtype) for _, dtype in self._FIELDS]
+            self._origin, self._high = first, 0
+            lo, hi = max(first, old_lo), min(first + n, old_lo + old_n)
             if hi > lo:
-                old = getattr(self, name)
-                new[lo - first : hi - first] = old[lo - self.first : hi - self.first]
-            setattr(self, name, new)
+                for buf, was in zip(self._buffers, old, strict=True):
+                    buf[lo - first : hi - first] = was[lo - origin : hi - origin]
         self.first = first
+        lo = first - self._origin
+        self._high = max(self._high, lo + n)
+        self._view(lo, lo + n)
         return self
 
 

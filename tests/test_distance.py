@@ -330,6 +330,39 @@ def test_a_window_of_w_remembers_rows_across_later_windows():
         assert got[2] == expected[2]
 
 
+def test_row_table_rebase_keeps_what_overlaps_and_clears_the_rest():
+    """`RowTable.rebase` (views moved over longer buffers): every field is what a table made
+    anew for the positions, with the old entries copied where the two overlap, would hold;
+    forwards, backwards, longer and shorter."""
+    from smcl.distance import RowTable
+
+    rng = np.random.default_rng(8)
+    for _ in range(100):
+        table, fields, first = RowTable(), {}, 0
+        for _ in range(25):
+            n = int(rng.choice([60, 60, 60, 30, 150]))
+            step = int(rng.integers(0, 200))
+            new_first = first + step if rng.random() < 0.75 else max(0, first - step)
+            lo, hi = max(first, new_first), min(first + len(fields.get("known", ())),
+                                                  new_first + n)
+            for name, dtype in RowTable._FIELDS:
+                expected = np.zeros(n, dtype=dtype)
+                if hi > lo:
+                    expected[lo - new_first : hi - new_first] = \
+                        fields[name][lo - first : hi - first]
+                fields[name] = expected
+            first = new_first
+            assert table.rebase(first, n) is table and table.first == first
+            for name, dtype in RowTable._FIELDS:
+                got = getattr(table, name)
+                assert got.dtype == np.dtype(dtype)
+                np.testing.assert_array_equal(got, fields[name])
+                at = rng.integers(0, n, 8)
+                value = rng.random(8) * 3 if got.dtype.kind == "f" else rng.integers(0, 2, 8)
+                got[at] = value
+                fields[name][at] = value
+
+
 @pytest.mark.parametrize("kind", ["near_ties", "walk", "noise"])
 def test_motif_kernel_one_seed_from_a_wide_span_against_the_naive_twin(kind):
     """One seed wanted from a wide span: d_n, the smallest wanted minimum, the rows holding it
