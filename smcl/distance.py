@@ -196,12 +196,15 @@ class _WindowSpectrum:
         """Mean point-wise distance of `center` (L, len(dims)) to every subsequence."""
         return self.sliding_many(dims, [center])[0]
 
-    def sliding_many(self, dims: list[int], centers: list[np.ndarray]) -> list[np.ndarray]:
+    def sliding_many(self, dims: list[int], centers: list[np.ndarray],
+                     spans: list[tuple[int, int]] | None = None) -> list[np.ndarray]:
         """`sliding` of several centers over the same dimensions (a concept's stretches).
 
         One forward FFT of all the centers and one inverse FFT of all the products: the same
         numbers as one `sliding` per center (scipy's FFT transforms each column alike), with two
-        transform calls instead of two per center.
+        transform calls instead of two per center. With `spans`, center k's distances are
+        computed for the offsets ``spans[k][0] .. spans[k][1] - 1`` only (the same numbers as
+        those entries of the whole profile).
         """
         shift = self.shift[dims]
         shifted = [center - shift for center in centers]
@@ -215,8 +218,9 @@ class _WindowSpectrum:
         out = []
         for k, c in enumerate(shifted):
             length = c.shape[0]
-            cross = full[length - 1 : self.length, k]
-            win_sq = (csum[length:] - csum[:-length]).sum(axis=1)
+            lo, hi = (0, self.length - length + 1) if spans is None else spans[k]
+            cross = full[length - 1 + lo : length - 1 + hi, k]
+            win_sq = (csum[length + lo : length + hi] - csum[lo:hi]).sum(axis=1)
             out.append(np.maximum((win_sq + float(np.sum(c * c)) - 2.0 * cross) / length, 0.0))
         return out
 

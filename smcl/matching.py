@@ -168,25 +168,27 @@ def _test(window: np.ndarray, spectrum: _WindowSpectrum, concept: Concept, level
           stretches, around=None) -> Candidate | None:
     dims = list(concept.dims)
     sub = window[:, dims]
-    centers = [(float(s), stretched(concept.center, s)) for s in stretches]
+    centers = list(zip((float(s) for s in stretches), _stretched_all(concept.center, stretches),
+                       strict=True))
     centers = [(s, c) for s, c in centers if 1 <= c.shape[0] <= window.shape[0]]
+    # the offsets o a candidate may take: with `around`, those whose [o, o + length) overlaps
+    # [around[0], around[1]); only they are computed
+    spans = []
+    for _, center in centers:
+        n_offsets = window.shape[0] - center.shape[0] + 1
+        spans.append((0, n_offsets) if around is None else
+                     (max(0, around[0] - center.shape[0] + 1), min(n_offsets, around[1])))
+    centers = [(s, c, span) for (s, c), span in zip(centers, spans, strict=True)
+               if span[1] > span[0]]
     if not centers:
         return None
-    profiles = spectrum.sliding_many(dims, [c for _, c in centers])
+    profiles = spectrum.sliding_many(dims, [c for _, c, _ in centers],
+                                     spans=[span for _, _, span in centers])
     best = None
-    for (stretch, center), profile in zip(centers, profiles, strict=True):
-        length = center.shape[0]
-        if around is not None:
-            # offsets o whose [o, o + length) overlaps [around[0], around[1])
-            lo = max(0, around[0] - length + 1)
-            hi = min(profile.shape[0], around[1])
-            if hi <= lo:
-                continue
-            offset = lo + int(np.argmin(profile[lo:hi]))
-        else:
-            offset = int(np.argmin(profile))
-        if best is None or profile[offset] < best[0]:
-            best = (float(profile[offset]), offset, center, stretch)
+    for (stretch, center, (lo, _)), profile in zip(centers, profiles, strict=True):
+        at = int(np.argmin(profile))
+        if best is None or profile[at] < best[0]:
+            best = (float(profile[at]), lo + at, center, stretch)
     if best is None:
         return None
     _, offset, center, stretch = best
@@ -201,6 +203,36 @@ def _test(window: np.ndarray, spectrum: _WindowSpectrum, concept: Concept, level
         length=int(center.shape[0]),
         stretch=stretch,
     )
+
+
+# A concept's stretched centers, by the center's bytes: a concept is matched against many
+# windows between two changes of its center (each accommodation makes a new one).
+_STRETCHED: dict = {}
+_STRETCHED_KEPT = 256
+
+
+def _stretched_all(center: np.ndarray, stretches) -> list[np.ndarray]:
+    """`stretched` of `center` for each of `stretches`; the resampled ones kept by its bytes.
+
+    The same arrays as `stretched` makes, without resampling a concept's center again for
+    every window it is matched against: a resampled center is a pure function of the center's
+    values, layout and the stretch. A stretch that keeps the length
+    gives `center` itself, as `stretched` does: its memory order (a center cut from the
+    stream by fancy indexing is F-ordered) steers how its distances are summed, to the bit.
+    """
+    stretches = tuple(float(s) for s in stretches)
+    key = (center.shape, center.strides, center.dtype.str, center.tobytes(), stretches)
+    found = _STRETCHED.get(key)
+    if found is None:
+        found = [stretched(center, s) for s in stretches]
+        found = [None if c is center else c for c in found]
+        for c in found:
+            if c is not None:
+                c.flags.writeable = False
+        if len(_STRETCHED) >= _STRETCHED_KEPT:
+            del _STRETCHED[next(iter(_STRETCHED))]  # the oldest
+        _STRETCHED[key] = found
+    return [center if c is None else c for c in found]
 
 
 def stretched(series: np.ndarray, stretch: float) -> np.ndarray:

@@ -166,6 +166,34 @@ def test_several_centers_slide_as_each_one_alone():
         together = spectrum.sliding_many(dims, centers)
         for c, profile in zip(centers, together, strict=True):
             np.testing.assert_array_equal(profile, spectrum.sliding(dims, c))
+        # offsets in spans: those entries of the whole profiles
+        spans = [(0, 1), (17, 300), (250, 571), (0, 570), (400, 401)]
+        spans = [(lo, min(hi, 700 - c.shape[0] + 1)) for (lo, hi), c in zip(spans, centers,
+                                                                          strict=True)]
+        some = spectrum.sliding_many(dims, centers, spans=spans)
+        for (lo, hi), profile, whole in zip(spans, some, together, strict=True):
+            assert profile.tobytes() == whole[lo:hi].tobytes()
+
+
+def test_stretched_centers_kept_by_their_bytes_are_stretched_s():
+    """The stretched centers matching keeps per center: `stretched`'s arrays (the center itself
+    at its own length, whatever its memory order), for a center met again, for a new one with
+    the same values, in F order, and after a change of one value."""
+    from smcl.matching import _stretched_all, stretched
+
+    rng = np.random.default_rng(6)
+    center = rng.standard_normal((130, 2))
+    stretches = (-0.1, -0.05, 0.0, 0.05, 0.1)
+    changed = center.copy()
+    changed[7, 1] += 1e-12
+    for c in (center, center, center.copy(), np.asfortranarray(center), changed):
+        for got, s in zip(_stretched_all(c, stretches), stretches, strict=True):
+            want = stretched(c, s)
+            if s == 0.0:
+                assert got is c
+            else:
+                assert got.tobytes() == want.tobytes() and got.strides == want.strides
+                assert not got.flags.writeable
 
 
 def test_a_shared_spectrum_matches_as_one_built_per_memory():
