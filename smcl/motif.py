@@ -522,7 +522,8 @@ def _threshold(d_min: float, d_max: float, zeta: float, metric: str) -> float:
 def _dim_motif(k, a, b, d_rows, best_j, flat_a, flat_b, m, threshold, l_min, l_max, shift,
                extension, max_seeds) -> DimMotif | None:
     """Try seeds of one dimension, best first, until one extends to L_min (lines 10-18)."""
-    order = np.argsort(d_rows, kind="stable")
+    # one seed (the paper's): the first smallest, the stable sort's first
+    order = [np.argmin(d_rows)] if max_seeds == 1 else np.argsort(d_rows, kind="stable")
     tried: list[tuple[int, int, int]] = []  # (i0, i1, lag) of the extensions tried
     for i in order:
         if len(tried) >= max_seeds or not np.isfinite(d_rows[i]):
@@ -591,9 +592,6 @@ def extend_seed(a, b, i, j, m, threshold, *, l_max, shift=None, rule="frontier",
     # never look further than the longest motif could reach
     n_left = max(0, min(i, j, cap - m))
     n_right = max(0, min(a.shape[0] - (i + m), b.shape[0] - (j + m), cap - m))
-    # point-wise distances along the seed's diagonal, outwards from the seed on either side
-    e_left = (a[i - n_left : i][::-1] - b[j - n_left : j][::-1]) ** 2
-    e_right = (a[i + m : i + m + n_right] - b[j + m : j + m + n_right]) ** 2
     if rule in ("frontier", "frontier_gap"):
         sq = seed * seed
         flats = flat_a is not None and flat_b is not None
@@ -609,6 +607,9 @@ def extend_seed(a, b, i, j, m, threshold, *, l_max, shift=None, rule="frontier",
             return i - nl, i + m + nr, j - nl, j + m + nr
         li, ri = _greedy(left[:nl].tolist(), right[:nr].tolist(), cap - m)
         return i - li, i + m + ri, j - li, j + m + ri
+    # point-wise distances along the seed's diagonal, outwards from the seed on either side
+    e_left = (a[i - n_left : i][::-1] - b[j - n_left : j][::-1]) ** 2
+    e_right = (a[i + m : i + m + n_right] - b[j + m : j + m + n_right]) ** 2
     left_l, right_l = e_left.tolist(), e_right.tolist()
     if rule == "mean_flat" and flat_a is not None and flat_b is not None:
         # as with "frontier": silence matching silence may not bridge more than m samples
