@@ -146,9 +146,11 @@ def main():
         runs["old batch"] = lambda: old.rsst(X, default)
         runs["old batch exact"] = lambda: old.rsst(X, exact)
     times = best_of(runs, repeat=7)
-    streams = {"stream": (default, RSST), "stream exact": (exact, RSST)}
+    streams = {"stream": (default, RSST), "stream exact": (exact, RSST),
+               "detector": (default, ChangeDetector)}
     if old is not None:
         streams["old stream"] = (default, old.RSST)
+        streams["old detector"] = (default, old.ChangeDetector)
     stream_rate = {name: 0.0 for name in streams}
     for _ in range(3):  # best of 3, interleaved
         for name, (config, make) in streams.items():
@@ -178,8 +180,11 @@ def main():
     print(f"{'streaming RSST.update, stride 4 (default)':44s} {t_stream:9.0f}   "
           f"target {TARGET_STREAM}: {'met' if t_stream >= TARGET_STREAM else 'NOT met'}")
     print(f"{'streaming RSST.update, stride 1 (exact)':44s} {t_stream_x:9.0f}")
+    print(f"{'streaming ChangeDetector.update (the learner)':44s} {stream_rate['detector']:9.0f}")
     if old is not None:
         print(f"{'SMCL_BENCH_OLD RSST.update, stride 4':44s} {stream_rate['old stream']:9.0f}")
+        print(f"{'SMCL_BENCH_OLD ChangeDetector.update':44s} "
+              f"{stream_rate['old detector']:9.0f}")
     print(f"{'naive reference (loops, full SVD), exact':44s} {t_naive:9.1f}")
     print(f"ratios: batch 2 threads / serial {t_batch / t_serial:.2f}x wall for "
           f"{times['batch'][1] / times['batch serial'][1]:.2f}x the CPU time; "
