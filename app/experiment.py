@@ -19,7 +19,8 @@ whether long-term memory persists across learning sessions; ``memory`` chooses:
 In learning sessions the robot runs Avoid and Wander only, so that what it learns from is the
 fixed behaviors' interaction; in evaluation sessions every long-term concept also runs as a
 behavior (``smcl.concept_behavior``) and the one recognising (`recognise`: the most active one,
-with a prior by instance count) is compared with the nearest thing.
+its near-ties broken by the distance over the last 2 s and 4 s, then by a prior by instance
+count) is compared with the nearest thing.
 
 Ground truth (types, ids, distances) is collected by an observer for scoring only; the learner
 and the behaviors get nothing but the sensorimotor vector.
@@ -460,7 +461,8 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
                      "horizon": cfg.behavior.horizon,
                      "trigger": cfg.behavior.trigger, "track_length": cfg.behavior.track_length,
                      "scale_quantile": cfg.learner.scale_quantile, "model": cfg.behavior.model,
-                     "prior": cfg.behavior.prior,
+                     "prior": cfg.behavior.prior, "lookback": list(cfg.behavior.lookback),
+                     "tie": cfg.behavior.tie,
                      "exemplars": cfg.learner.exemplars,
                      "exemplar_margin": cfg.learner.exemplar_margin, "grow": cfg.learner.grow,
                      "corner_steps": cfg.corner_steps, "workers": cfg.workers},
@@ -545,7 +547,7 @@ def format_table(result: dict) -> str:
         f"{p.get('exemplars')} (margin {p.get('exemplar_margin')}), horizon: {p['horizon']}, "
         f"CMD d_x quantile: {p.get('scale_quantile')}, merge partials: {p['merge_partials']}, "
         f"adapt: {p.get('adapt', False)}, grow: {p.get('grow', False)}, "
-        f"prior: {p.get('prior', 0)}, "
+        f"prior: {p.get('prior', 0)}, lookback: {p.get('lookback', [])} (tie {p.get('tie', 0)}), "
         f"corner steps: {p.get('corner_steps', 0)}, seed {p['seed']})",
         "",
         f"{'learning session':>16} {'basic (of 4)':>13} {'extra':>6} {'partial':>8} "
@@ -631,6 +633,14 @@ def add_arguments(parser) -> None:
                         help="weight of a concept's instance count in recognition: the active "
                              "concept with the least d - prior * ln(n) recognises (0 = the "
                              "paper's most active concept)")
+    parser.add_argument("--lookback", type=_lookback,
+                        default=",".join(map(str, d.behavior.lookback)) or "none",
+                        help="recognition's tie-break: concepts tied within --tie over the last "
+                             "track length are compared again over these multiples of it, in "
+                             "turn, before the prior decides (comma-separated; 'none' = the "
+                             "prior alone)")
+    parser.add_argument("--tie", type=float, default=d.behavior.tie,
+                        help="distances within this of the least count as tied in recognition")
     parser.add_argument("--exemplars", type=int, default=d.learner.exemplars,
                         help="instances a concept keeps as exemplars (0 = none, the paper's)")
     parser.add_argument("--exemplar-margin", type=int, default=d.learner.exemplar_margin,
@@ -665,6 +675,17 @@ def add_arguments(parser) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
+def _lookback(text: str) -> tuple[int, ...]:
+    """Parse ``--lookback``: comma-separated integers, or ``none``."""
+    if text.strip().lower() in ("none", ""):
+        return ()
+    try:
+        return tuple(int(part) for part in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated integers or 'none', got {text!r}") from None
+
+
 def config_from_args(args) -> ExperimentConfig:
     """Build the protocol from parsed ``smcl experiment`` flags."""
     kwargs = {}
@@ -672,7 +693,7 @@ def config_from_args(args) -> ExperimentConfig:
         kwargs["workers"] = args.workers
     behavior = ConceptBehaviorConfig(trigger=args.trigger, horizon=args.horizon or None,
                                      track_length=args.track_length, model=args.model,
-                                     prior=args.prior)
+                                     prior=args.prior, lookback=args.lookback, tie=args.tie)
     return ExperimentConfig(sessions=args.sessions, learn_every=args.learn_every,
                             minutes=args.minutes, learn_minutes=args.learn_minutes,
                             seed=args.seed, memory=args.memory,

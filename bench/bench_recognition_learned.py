@@ -6,7 +6,7 @@ experiment's way (`app.experiment.score_long_term`), and every concept-behavior 
 on the same recorded Avoid + Wander evaluation streams: each step's sensors go to every concept
 behavior, the executed command to ``executed``, and recognition is tallied as `RecognitionLog`
 tallies it (the concept `smcl.concept_behavior.recognise` picks among those above Wander's
-0.1, the most active one with ``prior=0``, vs the nearest thing's type).
+0.1, the most active one with ``prior=0, lookback=()``, vs the nearest thing's type).
 
 Offline, the concept behaviors never drive, so this is the experiment's recognition only where
 they would not have won the arbiter; during encounters Avoid (activation 1) always wins, so the
@@ -42,7 +42,8 @@ BEHAVIORS = {
     "track 20, center": ConceptBehaviorConfig(model="center"),
     "track 20, center, h=20": ConceptBehaviorConfig(model="center", horizon=20),
     "track 10, exemplars": ConceptBehaviorConfig(track_length=10),
-    "track 20, exemplars, prior 0": ConceptBehaviorConfig(prior=0.0),
+    "track 20, exemplars, paper's rule": ConceptBehaviorConfig(prior=0.0, lookback=()),
+    "track 20, exemplars, prior alone": ConceptBehaviorConfig(lookback=()),
     "track 20, exemplars (default)": ConceptBehaviorConfig(),
     "track 40, exemplars": ConceptBehaviorConfig(track_length=40),
 }

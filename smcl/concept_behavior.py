@@ -112,6 +112,17 @@ class ConceptBehaviorConfig:
         that the exemplars of several concepts hold exactly (``d = 0`` for all of them), and the
         paper's rule then picks whichever concept comes first; the prior picks the one met most
         often. Measured: docs/experiment.md.
+    lookback : tuple of int
+        How `recognise` breaks ties (ours): the concepts whose distances over the last
+        ``track_length`` samples lie within `tie` of the least are compared again over the
+        last ``m * track_length`` samples, for each ``m`` in turn, before the prior decides
+        among those still tied. ``()`` (the reading before): the prior alone. Only tracking
+        behaviors on exemplars look back; the others count as tied at every length. Default
+        ``(2, 4)``: 2 s, then 4 s. Measured: docs/experiment.md.
+    tie : float
+        Mean distances within this of the least count as tied (default 1e-3). Steady wall
+        following gives several concepts ``d = 0`` to the last bit, and near it they differ by
+        little more than the sensors' noise; 1e-9 (exact ties only) and 1e-2 measured worse.
     horizon : int or None
         None (the paper): ``d`` is the distance summed since the replay started over the steps
         executed since. An integer H (ours): ``d`` is an exponentially weighted mean with a time
@@ -133,6 +144,8 @@ class ConceptBehaviorConfig:
     track_length: int = 20
     model: str = "exemplars"
     prior: float = 1e-5
+    lookback: tuple[int, ...] = (2, 4)
+    tie: float = 1e-3
 
     def __post_init__(self) -> None:
         """Reject settings that cannot work."""
@@ -148,7 +161,12 @@ class ConceptBehaviorConfig:
             raise ConfigError(f"track_length must be an integer >= 2, got {self.track_length!r}")
         if not isinstance(self.start_length, int) or self.start_length < 1:
             raise ConfigError(f"start_length must be an integer >= 1, got {self.start_length!r}")
-        for name in ("start_tolerance", "silence_level", "abort_distance", "prior"):
+        lookback = tuple(self.lookback) if isinstance(self.lookback, (tuple, list)) else None
+        if lookback is None or any(isinstance(m, bool) or not isinstance(m, int) or m < 2
+                                   for m in lookback):
+            raise ConfigError(f"lookback must be a tuple of integers >= 2, got {self.lookback!r}")
+        object.__setattr__(self, "lookback", lookback)
+        for name in ("start_tolerance", "silence_level", "abort_distance", "prior", "tie"):
             value = getattr(self, name)
             if not np.isfinite(value) or value < 0:
                 raise ConfigError(f"{name} must be a finite number >= 0, got {value!r}")
@@ -165,16 +183,24 @@ def activation_of(mean_distance: float) -> float:
 def recognise(behaviors, floor: float) -> ConceptBehavior | None:
     """Return the concept behavior that recognises what the robot senses now, or None.
 
-    Among the behaviors active above `floor` (Wander's activation), the one with the least
-    ``d - λ ln n``: ``d = ln((1 - a) / a)`` the mean distance its activation ``a`` stands for,
-    ``n`` its concept's instances (``concept.n``; 1 for a concept without a count) and ``λ``
-    the behaviors' ``config.prior``. With ``prior = 0`` this is the most active one (the paper's
-    rule); the first in order wins an exact tie.
+    Among the behaviors active above `floor` (Wander's activation), with ``d = ln((1 - a) / a)``
+    the mean distance each one's activation ``a`` stands for:
+
+    1. with a ``config.lookback`` (default), those whose ``d`` lies within ``config.tie`` of the
+       least are tied; for each ``m`` of the lookback in turn, the tied ones are compared by
+       their distance over the last ``m`` track lengths (`ConceptBehavior.distance_over`) and
+       those within ``tie`` of the least stay tied. A length that some tied behavior cannot
+       give (no exemplar bank, too few readings) is skipped.
+    2. Of those left, the one with the least ``d - λ ln n`` wins: ``n`` its concept's instances
+       (``concept.n``; 1 for a concept without a count), ``λ`` the shared ``config.prior``.
+
+    With ``prior = 0`` and ``lookback = ()`` this is the most active one (the paper's rule); the
+    first in order wins an exact tie.
 
     Parameters
     ----------
     behaviors : iterable of ConceptBehavior
-        The concept behaviors, all with the same ``config.prior``.
+        The concept behaviors, all with the same ``config.prior``, ``lookback`` and ``tie``.
     floor : float
         A behavior counts as active above this.
 
@@ -186,26 +212,41 @@ def recognise(behaviors, floor: float) -> ConceptBehavior | None:
     Raises
     ------
     ConfigError
-        If the behaviors' priors differ: ``-a`` and ``d - λ ln n`` are not on one scale.
+        If the behaviors' priors, lookbacks or ties differ: their scores are then not on one
+        scale.
     """
     behaviors = list(behaviors)
-    priors = {b.config.prior for b in behaviors}
-    if len(priors) > 1:
-        raise ConfigError("the concept behaviors given to recognise must share one prior, got "
-                          f"{sorted(priors)}")
-    prior = priors.pop() if priors else 0.0
+    rules = {(b.config.prior, tuple(getattr(b.config, "lookback", ())),
+              getattr(b.config, "tie", 0.0)) for b in behaviors}
+    if len(rules) > 1:
+        raise ConfigError("the concept behaviors given to recognise must share one prior, "
+                          f"lookback and tie, got {sorted(rules)}")
+    prior, lookback, tie = rules.pop() if rules else (0.0, (), 0.0)
+    active = [b for b in behaviors if b.activation > floor]
+    if not active:
+        return None
+    if prior == 0 and not lookback:
+        return max(active, key=lambda b: b.activation)  # the first of equals
+    d = [float(np.log((1.0 - b.activation) / b.activation)) for b in active]
+    if lookback:
+        least = min(d)
+        tied = [i for i, x in enumerate(d) if x <= least + tie]
+        for m in lookback:
+            if len(tied) < 2:
+                break
+            longer = [active[i].distance_over(m) for i in tied]
+            if any(x is None for x in longer):
+                continue
+            least = min(longer)
+            tied = [i for i, x in zip(tied, longer) if x <= least + tie]
+    else:
+        tied = range(len(active))
     best, best_score = None, np.inf
-    for b in behaviors:
-        a = b.activation
-        if a <= floor:
-            continue
-        if prior == 0:
-            score = -a
-        else:
-            n = max(float(getattr(b.concept, "n", 1)), 1.0)
-            score = float(np.log((1.0 - a) / a)) - prior * float(np.log(n))
+    for i in tied:
+        n = max(float(getattr(active[i].concept, "n", 1)), 1.0)
+        score = d[i] - prior * float(np.log(n))
         if score < best_score:
-            best, best_score = b, score
+            best, best_score = active[i], score
     return best
 
 
@@ -363,7 +404,8 @@ class ConceptBehavior(Behavior):
     def _build_bank(self) -> None:
         exemplars = getattr(self.concept, "exemplars", None) or ()
         self._bank = _ExemplarBank.of(exemplars, self.n_sensors, self.n_motors,
-                                      self.config.track_length)
+                                      self.config.track_length,
+                                      lookback=max(self.config.lookback, default=1))
         self._newest = exemplars[-1] if exemplars else None
 
     def _refresh_bank(self) -> None:
@@ -398,6 +440,16 @@ class ConceptBehavior(Behavior):
         self._add_distance(distance)
         self.command = bank.command[row].copy()
         self.activation = activation_of(self._distance_sum / self._steps)
+
+    def distance_over(self, m: int) -> float | None:
+        """Return the mean distance of the last ``m * track_length`` readings to the exemplars.
+
+        The nearest stretch of any exemplar that long (`_ExemplarBank.nearest_over`); None while
+        idle, for a behavior without an exemplar bank, and before that many readings.
+        """
+        if self._bank is None or self.activation == 0.0:
+            return None
+        return self._bank.nearest_over(m)
 
     def _add_distance(self, distance: float) -> None:
         """Count one executed step's distance, forgetting the past at rate 1/H with a horizon."""
@@ -472,19 +524,27 @@ class _ExemplarBank:
 
     REFRESH = 1000
 
-    def __init__(self, series, motors, valid, position, k):
+    def __init__(self, series, motors, valid, position, k, lookback: int = 1):
         self.k = k
+        self.lookback = lookback
         self._e = series
         self._e2 = np.einsum("ij,ij->i", series, series)
         self._n = series.shape[0] - k + 1
         self._invalid = ~valid
         self.position = position
+        # for each valid stretch start o: where its exemplar begins in the series (a stretch of
+        # m * k samples ending where o's does starts at o - (m - 1) k, which must not lie before)
+        self._begins = np.where(valid, np.arange(self._n) + k - position, self._n)
         self.command = motors[np.minimum(np.arange(self._n) + k, series.shape[0] - 1)]
         self.reset()
 
     @classmethod
-    def of(cls, exemplars, n_sensors: int, n_motors: int, k: int) -> _ExemplarBank | None:
-        """Build the bank of `exemplars` ((L_i, n_sensors + n_motors) arrays); None if none fits."""
+    def of(cls, exemplars, n_sensors: int, n_motors: int, k: int, lookback: int = 1
+           ) -> _ExemplarBank | None:
+        """Build the bank of `exemplars` ((L_i, n_sensors + n_motors) arrays); None if none fits.
+
+        `lookback`: the longest stretch, in multiples of ``k``, that `nearest_over` is asked for.
+        """
         usable = [np.asarray(e, dtype=float) for e in exemplars]
         usable = [e for e in usable if e.ndim == 2 and e.shape[1] == n_sensors + n_motors
                   and e.shape[0] > k]
@@ -500,10 +560,12 @@ class _ExemplarBank:
             valid[begin + starts] = True
             position[begin + starts] = starts + k
             begin += e.shape[0]
-        return cls(series, motors, valid, position, k)
+        return cls(series, motors, valid, position, k, lookback)
 
     def reset(self) -> None:
         """Forget the readings seen so far."""
+        # D of the last (lookback - 1) k + 1 steps, newest last, for `nearest_over`
+        self._past: deque[np.ndarray] = deque(maxlen=(self.lookback - 1) * self.k + 1)
         self._p: deque[np.ndarray] = deque(maxlen=self.k + 1)
         self._heads = np.zeros((self.k, self.k))  # P_t[:k] of the last k steps, ring by t % k
         self._t = 0
@@ -522,14 +584,16 @@ class _ExemplarBank:
         if self._d is None or self._since_refresh >= self.REFRESH:
             self._d = self._exact()
             self._since_refresh = 0
-            return
-        old = self._p[0]  # P_(t-k)
-        d = np.empty(n)
-        d[1:] = self._d[:-1] + p[k:k + n - 1] - old[:n - 1]
-        steps = np.arange(k)  # P_(t-k+1+i)[i]: row (t - k + 1 + i) mod k of the ring
-        d[0] = self._heads[(self._t - k + steps) % k, steps].sum()
-        self._d = d
-        self._since_refresh += 1
+        else:
+            old = self._p[0]  # P_(t-k)
+            d = np.empty(n)
+            d[1:] = self._d[:-1] + p[k:k + n - 1] - old[:n - 1]
+            steps = np.arange(k)  # P_(t-k+1+i)[i]: row (t - k + 1 + i) mod k of the ring
+            d[0] = self._heads[(self._t - k + steps) % k, steps].sum()
+            self._d = d
+            self._since_refresh += 1
+        if self.lookback > 1:
+            self._past.append(self._d)
 
     def _exact(self) -> np.ndarray:
         recent = list(self._p)[-self.k:]
@@ -546,3 +610,32 @@ class _ExemplarBank:
         d = np.where(self._invalid, np.inf, self._d)
         row = int(np.argmin(d))
         return row, max(float(d[row]), 0.0) / self.k
+
+    def nearest_over(self, m: int) -> float | None:
+        """Return the least mean distance of the last ``m k`` readings to any stretch (or None).
+
+        The stretches are those of `nearest` grown back by ``(m - 1) k`` samples within their
+        exemplar: ``sum_j D_(t-jk)[o - jk]``, ``j < m``, from the kept distances of past steps.
+        None before ``m k`` readings, or when no exemplar holds a stretch that long.
+
+        Raises
+        ------
+        ValueError
+            If `m` is not an integer from 1 to the bank's ``lookback``.
+        """
+        if isinstance(m, bool) or not isinstance(m, (int, np.integer)) or not 1 <= m <= self.lookback:
+            raise ValueError(f"m must be an integer from 1 to {self.lookback}, got {m!r}")
+        if m == 1:
+            found = self.nearest()
+            return None if found is None else found[1]
+        k, past = self.k, self._past
+        if len(past) < (m - 1) * k + 1:
+            return None
+        total = np.where(self._invalid, np.inf, past[-1])
+        total[:(m - 1) * k] = np.inf
+        for j in range(1, m):
+            total[j * k:] += past[-1 - j * k][:-j * k]
+        starts = np.arange(self._n) - (m - 1) * k
+        total[starts < self._begins] = np.inf  # the grown stretch would leave its exemplar
+        best = float(total.min())
+        return max(best, 0.0) / (m * k) if np.isfinite(best) else None

@@ -92,10 +92,13 @@ def test_recognise_breaks_exact_ties_by_the_prior():
 
 
 def test_recognise_weighs_the_prior_against_the_distance():
-    """The concept met 100 times beats a nearer one exactly while d2 - d1 < prior * ln 100."""
+    """The concept met 100 times beats a nearer one exactly while d2 - d1 < prior * ln 100.
+
+    Without a lookback (the prior alone, the reading before ties were looked back on).
+    """
     def stub(cid, d, n, prior):
         return SimpleNamespace(activation=activation_of(d), concept=SimpleNamespace(id=cid, n=n),
-                               config=ConceptBehaviorConfig(prior=prior))
+                               config=ConceptBehaviorConfig(prior=prior, lookback=()))
 
     edge = 1e-5 * np.log(100)  # 4.6e-5
     for gap, expected in ((0.9 * edge, 2), (1.1 * edge, 1)):
@@ -107,12 +110,44 @@ def test_recognise_weighs_the_prior_against_the_distance():
     # below the floor nothing counts; a concept without a count weighs as one instance
     assert recognise([stub(1, 3.0, 5, 1e-5)], floor=0.1) is None
     nameless = SimpleNamespace(activation=0.5, concept=SimpleNamespace(id=3),
-                               config=ConceptBehaviorConfig())
+                               config=ConceptBehaviorConfig(lookback=()))
     assert recognise([nameless, stub(4, 0.0, 1, 1e-5)], floor=0.1) is nameless
     with pytest.raises(ConfigError, match="share one prior"):
         recognise([stub(1, 0.0, 1, 0.0), stub(2, 0.0, 1, 1e-5)], floor=0.1)
     with pytest.raises(ConfigError, match="prior"):
         ConceptBehaviorConfig(prior=-1e-5)
+
+
+def test_recognise_looks_back_on_near_ties_only():
+    """Within `tie` over the last second the 2 s distance decides, then 4 s, then the prior."""
+    def stub(cid, d, n, over=None, tie=1e-3):
+        over = over or {}
+        return SimpleNamespace(activation=activation_of(d), concept=SimpleNamespace(id=cid, n=n),
+                               config=ConceptBehaviorConfig(tie=tie),
+                               distance_over=lambda m: over.get(m))
+
+    # tied at 1 s; the rare one is nearer over 2 s
+    rare, common = stub(1, 0.0, 2, {2: 0.01, 4: 0.5}), stub(2, 0.0005, 50, {2: 0.02, 4: 0.1})
+    assert recognise([common, rare], floor=0.1) is rare
+    # tied at 1 s and 2 s: 4 s decides
+    a, b = stub(1, 0.0, 50, {2: 0.01, 4: 0.3}), stub(2, 0.0, 2, {2: 0.0105, 4: 0.2})
+    assert recognise([a, b], floor=0.1) is b
+    # tied all the way back: the prior (most instances)
+    a, b = stub(1, 0.0, 2, {2: 0.01, 4: 0.2}), stub(2, 0.0, 50, {2: 0.01, 4: 0.2})
+    assert recognise([a, b], floor=0.1) is b
+    # not tied at 1 s: the nearer one, whatever the past and the counts
+    near, far = stub(1, 0.01, 2, {2: 0.9, 4: 0.9}), stub(2, 0.02, 50, {2: 0.0, 4: 0.0})
+    assert recognise([far, near], floor=0.1) is near
+    # a length one tied behavior cannot give is skipped: 4 s decides
+    a, b = stub(1, 0.0, 50, {4: 0.3}), stub(2, 0.0, 2, {2: 0.0, 4: 0.2})
+    assert recognise([a, b], floor=0.1) is b
+    with pytest.raises(ConfigError, match="share one prior"):
+        recognise([stub(1, 0.0, 1), stub(2, 0.0, 1, tie=1e-9)], floor=0.1)
+    for bad in ((1,), (2, "4"), 2, (True,)):
+        with pytest.raises(ConfigError, match="lookback"):
+            ConceptBehaviorConfig(lookback=bad)
+    with pytest.raises(ConfigError, match="tie"):
+        ConceptBehaviorConfig(tie=-1.0)
 
 
 def test_start_match_for_a_concept_that_starts_active_and_abort():

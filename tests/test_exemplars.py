@@ -7,7 +7,7 @@ import pytest
 
 from smcl import ConceptLearner, ConfigError, InputError, LearnerConfig
 from smcl.concept import Concept
-from smcl.concept_behavior import ConceptBehavior, ConceptBehaviorConfig, _ExemplarBank
+from smcl.concept_behavior import ConceptBehavior, ConceptBehaviorConfig, _ExemplarBank, recognise
 from smcl.datasets.motifs import planted_motifs
 from smcl.persistence import load_concepts, save_concepts
 
@@ -207,3 +207,59 @@ def test_exemplar_level_keeps_only_confident_matches():
     assert {c.id: len(c.exemplars) for c in concepts} == {k: min(v, 16) for k, v in kept.items()}
     with pytest.raises(ConfigError, match="exemplar_level"):
         LearnerConfig(exemplar_level=1.5)
+
+
+def test_the_bank_looks_back_as_a_brute_force_search_does():
+    rng = np.random.default_rng(7)
+    exemplars = [rng.random((30 + 11 * i, N_S + N_M)) for i in range(3)]
+    k, lookback = 5, 3
+    bank = _ExemplarBank.of(exemplars, N_S, N_M, k, lookback=lookback)
+    bank.REFRESH = 17
+    readings = rng.random((90, N_S))
+    readings[50:70] = exemplars[2][20:40, :N_S]  # 4 k samples of one exemplar, exactly
+    for t, x in enumerate(readings):
+        bank.push(x)
+        for m in range(1, lookback + 1):
+            got = bank.nearest_over(m)
+            if t < m * k - 1:
+                assert got is None
+                continue
+            recent = readings[t - m * k + 1:t + 1]
+            best = min((np.sum((recent - e[o:o + m * k, :N_S]) ** 2) / (m * k)
+                        for e in exemplars for o in range(e.shape[0] - m * k)), default=np.inf)
+            assert got == pytest.approx(best, rel=1e-9, abs=1e-12)
+        if t == 69:
+            assert bank.nearest_over(3) < 1e-12
+    with pytest.raises(ValueError, match="m must be"):
+        bank.nearest_over(4)
+    # a stretch longer than every exemplar: none
+    short = _ExemplarBank.of([rng.random((12, N_S + N_M))], N_S, N_M, k, lookback=3)
+    for x in readings[:20]:
+        short.push(x)
+    assert short.nearest_over(2) is not None and short.nearest_over(3) is None
+
+
+def test_ties_over_the_last_second_are_broken_by_looking_further_back():
+    # both concepts hold the same steady stretch (as wall and corner concepts hold steady wall
+    # following); only `ramp` holds what came before it. The prior alone takes the common one.
+    t = np.arange(80)
+    steady = np.tile([0.6, 0.2, 0.0, 0.5, 0.5], (40, 1))
+    before_a = np.stack([0.6 * t[:40] / 40, 0.1 * np.ones(40), np.zeros(40),
+                         np.ones(40), np.zeros(40)], axis=1)
+    before_b = before_a.copy()
+    before_b[:, 1] = 0.4  # a different approach
+    ramp = Concept(id=1, center=np.zeros((80, 2)), dims=(0, 3), mu=0.1, sigma=0.01, n=3,
+                   exemplars=[np.vstack([before_a, steady])])
+    common = Concept(id=2, center=np.zeros((80, 2)), dims=(0, 3), mu=0.1, sigma=0.01, n=30,
+                     exemplars=[np.vstack([before_b, steady])])
+    readings = np.vstack([before_a, steady[:30]])[:, :N_S]
+    for lookback, expected in (((2, 4), 1), ((), 2)):
+        config = ConceptBehaviorConfig(lookback=lookback)
+        bs = [ConceptBehavior(c, N_S, N_M, config) for c in (ramp, common)]
+        for x in readings:
+            for b in bs:
+                b.step(x, 0.0)
+        assert bs[0].activation == bs[1].activation == 0.5  # tied over the last second
+        if lookback:
+            assert bs[0].distance_over(2) < 1e-12 < bs[1].distance_over(2)
+        assert recognise(bs, floor=0.1).concept.id == expected

@@ -115,12 +115,25 @@ def test_partial_over_full_counts_steps_where_both_are_active():
     assert log.tally.samples == 4 and log.tally.correct == 4
 
 
-@pytest.mark.parametrize("prior", [0.0, 1e-5])
-def test_recognition_comes_from_the_concepts_real_activations(learned, prior):
+class Distances(Observer):
+    """Every concept behavior's distance over each multiple of its track length, per step."""
+
+    def __init__(self, behaviors, lookback):
+        self.behaviors, self.lookback, self.over = behaviors, lookback, []
+
+    def on_step(self, s, record, events):
+        self.over.append({b.name: {m: b.distance_over(m) for m in self.lookback}
+                          for b in self.behaviors})
+
+
+@pytest.mark.parametrize("prior, lookback", [(0.0, ()), (1e-5, ()), (1e-5, (2, 4))])
+def test_recognition_comes_from_the_concepts_real_activations(learned, prior, lookback):
     """Run an evaluation session, recording every activation, and recount by hand.
 
-    With ``prior = 0`` the most active concept recognises (the paper); otherwise the active one
-    with the least ``d - prior ln n``, ``d`` recovered from the activation ``1 / (1 + e^d)``.
+    With ``prior = 0`` the most active concept recognises (the paper); with a prior alone the
+    active one with the least ``d - prior ln n``, ``d`` recovered from the activation
+    ``1 / (1 + e^d)``; with a lookback (the default) the concepts within ``tie`` of the least
+    ``d`` are narrowed by their recorded distances over 2 s, then 4 s, before the prior.
     """
     learner, _, _, scores = learned
     labels = {f"concept-{s.id}": s.label for s in scores}
@@ -129,26 +142,37 @@ def test_recognition_comes_from_the_concepts_real_activations(learned, prior):
     from smcl.concept_behavior import ConceptBehavior, ConceptBehaviorConfig
 
     rec = Records()
-    config = ConceptBehaviorConfig(prior=prior)
+    config = ConceptBehaviorConfig(prior=prior, lookback=lookback)
     concepts = [ConceptBehavior(c, 8, 2, config) for c in learner.long_term]
     log = RecognitionLog(labels, {}, floor=0.1, behaviors=concepts)
+    over = Distances(concepts, lookback)
     with Session(CFG.world, seed=session_seed(CFG.seed, 2),
-                 behaviors=[Avoid(), Wander(), *concepts], observers=[rec, log]) as s:
+                 behaviors=[Avoid(), Wander(), *concepts], observers=[rec, over, log]) as s:
         s.run(minutes=2)
-    samples = correct = 0
-    for acts, t in zip(rec.activations, rec.truth, strict=True):
+    samples = correct = looked_back = 0
+    for acts, longer, t in zip(rec.activations, over.over, rec.truth, strict=True):
         active = {n: a for n, a in acts.items() if n in labels and a > 0.1}
         if t == "none" or not active:
             continue
         samples += 1
+        d = {n: np.log((1 - a) / a) for n, a in active.items()}
+        tied = list(active)
+        if lookback:
+            tied = [n for n in active if d[n] <= min(d.values()) + config.tie]
+            for m in lookback:
+                if len(tied) > 1 and all(longer[n][m] is not None for n in tied):
+                    looked_back += 1
+                    least = min(longer[n][m] for n in tied)
+                    tied = [n for n in tied if longer[n][m] <= least + config.tie]
         if prior == 0:
-            winner = max(active, key=active.get)
+            winner = max(tied, key=active.get)
         else:
-            winner = min(active, key=lambda n: np.log((1 - active[n]) / active[n])
-                         - prior * np.log(max(counts[n], 1)))
+            winner = min(tied, key=lambda n: d[n] - prior * np.log(max(counts[n], 1)))
         correct += labels[winner] == t
     assert samples == log.tally.samples > 0
     assert correct == log.tally.correct
+    if lookback:
+        assert looked_back > 0  # the session has near-ties, so the rule was exercised
 
 
 def test_protocol_numbers_are_validated():
