@@ -1180,12 +1180,11 @@ def _scan_tiles(kernels, rows_d, tile_at, tile_first, tile_stop, runs):
         firsts = tile_first[t0:t1]
         at_col = np.minimum(firsts[:, None] + np.arange(width), c.cols.size - 1)
         right = c.right_by_mean(np.float32)
-        g = np.empty((n_tiles, _TILE_ROWS, width), dtype=np.float32)
+        g = np.full((n_tiles, _TILE_ROWS, width), -np.inf, dtype=np.float32)
         for t, (c0, c1) in enumerate(zip(firsts.tolist(), tile_stop[t0:t1].tolist(),
                                          strict=True)):
             if c1 > c0:
                 np.matmul(left[t], right[:, c0:c1], out=g[t, :, : c1 - c0])
-            g[t, :, c1 - c0 :] = -np.inf
         col_of = c.by_mean[at_col]  # (tiles, width): the columns
         if band is not None:
             banned = _in_band(col_of, padded.reshape(n_tiles, _TILE_ROWS), *band)
