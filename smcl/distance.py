@@ -456,8 +456,9 @@ class MotifColumns:
     def right_by_mean(self, dtype) -> np.ndarray:
         """`right` with the columns in the order of their means (`by_mean`)."""
         key = ("by_mean", dtype)
-        if key not in self._right:
-            self._right[key] = np.ascontiguousarray(self.right(dtype)[:, self.pos_by_mean])
+        if key not in self._right:  # made from the columns in that order: the same entries
+            self._right[key] = _augmented(self.sub[self.by_mean], self.sum_sq[self.by_mean],
+                                          right=True, dtype=dtype).T.copy()
         return self._right[key]
 
 
@@ -686,7 +687,8 @@ def _windows(x: np.ndarray, m: int) -> np.ndarray:
             and x.strides[0] > 0):
         return as_strided(x, shape=(x.shape[0] - m + 1, m), strides=(x.strides[0],) * 2,
                           writeable=False)
-    offset = x.__array_interface__["data"][0] - base.__array_interface__["data"][0]
+    offset = 0 if base is x else (x.__array_interface__["data"][0]
+                                  - base.__array_interface__["data"][0])
     out = np.ndarray((x.shape[0] - m + 1, m), x.dtype, base, offset, (x.strides[0],) * 2)
     out.flags.writeable = False
     return out
