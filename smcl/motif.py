@@ -462,13 +462,22 @@ def _lattice_quantiles(la: _Lattice, lb: _Lattice, dims: np.ndarray, q: float) -
     # (nd, na, nb): one dimension's pairs contiguous, for the partition below
     mu_a, s_a = la.mean[:, dims].T[:, :, None], la.std[:, dims].T[:, :, None]
     mu_b, s_b = lb.mean[:, dims].T[:, None, :], lb.std[:, dims].T[:, None, :]
-    gap = (mu_a - mu_b) ** 2
     big = np.maximum(la.big[dims], lb.big[dims])
     slack = (1e-9 * big * big)[:, None, None]
-    low = ((gap + (s_a - s_b) ** 2) * (1 - 1e-9) - slack).reshape(nd, n)
-    high = ((gap + (s_a + s_b) ** 2) * (1 + 1e-9) + slack).reshape(nd, n)
+    # gap = (mu_a - mu_b)^2, low = (gap + (s_a - s_b)^2) (1 - 1e-9) - slack and high likewise,
+    # each step in place (the same operations as the expressions, without their temporaries)
+    gap = np.subtract(mu_a, mu_b)
+    np.multiply(gap, gap, out=gap)
+    low, high = np.subtract(s_a, s_b), np.add(s_a, s_b)
+    for bound, widen, sign in ((low, 1 - 1e-9, np.subtract), (high, 1 + 1e-9, np.add)):
+        np.multiply(bound, bound, out=bound)
+        np.add(gap, bound, out=bound)
+        np.multiply(bound, widen, out=bound)
+        sign(bound, slack, out=bound)
+    low, high = low.reshape(nd, n), high.reshape(nd, n)
     top = min(n, n - int(np.floor(q * (n - 1))) + 1)
-    floor = np.partition(low, n - top, axis=1)[:, n - top]  # (nd,): the top-th largest bound
+    low.partition(n - top, axis=1)  # in place: low is not read again
+    floor = low[:, n - top]  # (nd,): the top-th largest bound
     k, p = np.nonzero(high >= floor[:, None])
     i, j = np.divmod(p, nb)
     dim = dims[k]
