@@ -105,20 +105,21 @@ class ConceptBehaviorConfig:
         its center on its own sensor dimensions (the paper's concept); see the module docstring.
         The other triggers always replay the center.
     prior : float
-        ``λ``, how much a concept's frequency counts in recognition (`recognise`): the concept
-        recognised is the active one with the least ``d - λ ln n``, ``n`` its instances. 0 is the
-        paper's reading, the most active concept. Default 1e-5 (ours): a prior that decides only
-        between near-equal distances. Steady wall following is a fixed point of the simulation
-        that the exemplars of several concepts hold exactly (``d = 0`` for all of them), and the
-        paper's rule then picks whichever concept comes first; the prior picks the one met most
-        often. Measured: docs/experiment.md.
+        ``λ``, how much a concept's frequency counts in recognition (`recognise`): of the
+        concepts still tied after the `lookback`, the one with the least ``d - λ ln n`` wins,
+        ``n`` its instances. 0 with ``lookback=()`` is the paper's reading, the most active
+        concept. Default 1e-5 (ours): a prior that decides only between near-equal distances.
+        Steady wall following is a fixed point of the simulation that the exemplars of several
+        concepts hold exactly (``d = 0`` for all of them), and the paper's rule then picks
+        whichever concept comes first; the prior picks the one met most often. Measured:
+        docs/experiment.md.
     lookback : tuple of int
         How `recognise` breaks ties (ours): the concepts whose distances over the last
         ``track_length`` samples lie within `tie` of the least are compared again over the
         last ``m * track_length`` samples, for each ``m`` in turn, before the prior decides
         among those still tied. ``()`` (the reading before): the prior alone. Only tracking
-        behaviors on exemplars look back; the others count as tied at every length. Default
-        ``(2, 4)``: 2 s, then 4 s. Measured: docs/experiment.md.
+        behaviors on exemplars can look back; a length that one of the tied behaviors cannot
+        give is skipped. Default ``(2, 4)``: 2 s, then 4 s. Measured: docs/experiment.md.
     tie : float
         Mean distances within this of the least count as tied (default 1e-3). Steady wall
         following gives several concepts ``d = 0`` to the last bit, and near it they differ by
