@@ -8,6 +8,7 @@ one-sided one-sample t-test of those distances against the concept's stored ``mu
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -209,6 +210,7 @@ def _test(window: np.ndarray, spectrum: _WindowSpectrum, concept: Concept, level
 # windows between two changes of its center (each accommodation makes a new one).
 _STRETCHED: dict = {}
 _STRETCHED_KEPT = 256
+_STRETCHED_LOCK = threading.Lock()
 
 
 def _stretched_all(center: np.ndarray, stretches) -> list[np.ndarray]:
@@ -229,9 +231,10 @@ def _stretched_all(center: np.ndarray, stretches) -> list[np.ndarray]:
         for c in found:
             if c is not None:
                 c.flags.writeable = False
-        if len(_STRETCHED) >= _STRETCHED_KEPT:
-            del _STRETCHED[next(iter(_STRETCHED))]  # the oldest
-        _STRETCHED[key] = found
+        with _STRETCHED_LOCK:  # learners in several threads share the dict
+            if len(_STRETCHED) >= _STRETCHED_KEPT:
+                del _STRETCHED[next(iter(_STRETCHED))]  # the oldest
+            _STRETCHED[key] = found
     return [center if c is None else c for c in found]
 
 
