@@ -37,7 +37,8 @@ basic / partial
 recognition accuracy
     Over the evaluation steps with a thing in sensing range and a concept active above Wander, the
     share of steps at which the recognising concept's label is the nearest thing's type (the
-    most active concept with ``prior = 0``; `smcl.concept_behavior.recognise`).
+    most active concept with ``prior = 0`` and ``lookback = ()``;
+    `smcl.concept_behavior.recognise`).
 """
 
 from __future__ import annotations

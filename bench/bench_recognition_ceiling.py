@@ -5,8 +5,8 @@ and ground truth), then scores nearest-neighbour votes: each in-range, non-silen
 stream takes the label of the nearest 1-s stretch (the last ``K`` samples, squared distance
 summed over the sensors) in a reference set. The most active concept behavior is exactly the one
 with the nearest stretch (activation falls with distance), so these votes are what tracking
-concept behaviors recognise with ``--prior 0``, without the arbiter (the default prior decides
-only between near-equal distances).
+concept behaviors recognise with ``--prior 0 --lookback none``, without the arbiter (the
+default compares near-ties again over the last 2 s and 4 s, then weighs a prior by count).
 
 Part 1, the ceiling: references cut from one session *by ground truth* (every window; all its
 encounters; two encounters per type). Part 2, what learned concepts keep: the long-term memories

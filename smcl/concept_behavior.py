@@ -536,6 +536,7 @@ class _ExemplarBank:
         # for each valid stretch start o: where its exemplar begins in the series (a stretch of
         # m * k samples ending where o's does starts at o - (m - 1) k, which must not lie before)
         self._begins = np.where(valid, np.arange(self._n) + k - position, self._n)
+        self._closed_for: dict[int, np.ndarray] = {}
         self.command = motors[np.minimum(np.arange(self._n) + k, series.shape[0] - 1)]
         self.reset()
 
@@ -567,6 +568,7 @@ class _ExemplarBank:
         """Forget the readings seen so far."""
         # D of the last (lookback - 1) k + 1 steps, newest last, for `nearest_over`
         self._past: deque[np.ndarray] = deque(maxlen=(self.lookback - 1) * self.k + 1)
+        self._sums = None  # (step, m, sums) of the last nearest_over
         self._p: deque[np.ndarray] = deque(maxlen=self.k + 1)
         self._heads = np.zeros((self.k, self.k))  # P_t[:k] of the last k steps, ring by t % k
         self._t = 0
@@ -612,6 +614,17 @@ class _ExemplarBank:
         row = int(np.argmin(d))
         return row, max(float(d[row]), 0.0) / self.k
 
+    def _closed(self, m: int) -> np.ndarray:
+        """The stretch starts ``o`` that cannot grow back to ``m k`` samples in their exemplar.
+
+        Indices, a superset of those of any shorter ``m`` (few: the exemplars' first samples).
+        """
+        if m not in self._closed_for:
+            o = np.arange(self._n)
+            self._closed_for[m] = np.flatnonzero(self._invalid
+                                                 | (o - (m - 1) * self.k < self._begins))
+        return self._closed_for[m]
+
     def nearest_over(self, m: int) -> float | None:
         """Return the least mean distance of the last ``m k`` readings to any stretch (or None).
 
@@ -632,11 +645,16 @@ class _ExemplarBank:
         k, past = self.k, self._past
         if len(past) < (m - 1) * k + 1:
             return None
-        total = np.where(self._invalid, np.inf, past[-1])
-        total[:(m - 1) * k] = np.inf
-        for j in range(1, m):
+        # the sums over j < m, grown from those of a shorter m asked for at this step
+        # (recognise asks for 2, then 4); closed starts are set to inf, which stays inf as m
+        # grows since a longer m closes at least the same starts
+        if self._sums is not None and self._sums[0] == self._t and self._sums[1] <= m:
+            _, have, total = self._sums
+        else:
+            have, total = 1, past[-1].copy()
+        for j in range(have, m):
             total[j * k:] += past[-1 - j * k][:-j * k]
-        starts = np.arange(self._n) - (m - 1) * k
-        total[starts < self._begins] = np.inf  # the grown stretch would leave its exemplar
+        total[self._closed(m)] = np.inf
+        self._sums = (self._t, m, total)
         best = float(total.min())
         return max(best, 0.0) / (m * k) if np.isfinite(best) else None

@@ -91,7 +91,7 @@ def test_partial_over_full_counts_steps_where_both_are_active():
     """A step is contested when a partial and the basic concept of the winner's label are active."""
     from smcl.concept_behavior import ConceptBehaviorConfig
 
-    config = ConceptBehaviorConfig(prior=0.0)
+    config = ConceptBehaviorConfig(prior=0.0, lookback=())  # the most active one wins
 
     def behavior(cid, a):
         return SimpleNamespace(name=f"concept-{cid}", activation=a, config=config,
