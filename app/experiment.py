@@ -630,9 +630,10 @@ def add_arguments(parser) -> None:
                         help="what a tracking concept behavior aligns with: the concept's "
                              "exemplars on all sensors, or its center (the paper's concept)")
     parser.add_argument("--prior", type=float, default=d.behavior.prior,
-                        help="weight of a concept's instance count in recognition: the active "
-                             "concept with the least d - prior * ln(n) recognises (0 = the "
-                             "paper's most active concept)")
+                        help="weight of a concept's instance count in recognition: of the "
+                             "concepts still tied after --lookback, the least d - prior * ln(n) "
+                             "recognises (0 with --lookback none = the paper's most active "
+                             "concept)")
     parser.add_argument("--lookback", type=_lookback,
                         default=",".join(map(str, d.behavior.lookback)) or "none",
                         help="recognition's tie-break: concepts tied within --tie over the last "

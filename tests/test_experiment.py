@@ -268,3 +268,22 @@ def test_lifelong_rows_count_each_concept_in_the_session_that_learned_it():
                                       learned)
     assert [r["partial"] for r in blocks] == [1, 2]           # a fresh learner: all new
 
+
+
+def test_recognition_flags_reach_the_behaviors_config():
+    import argparse
+
+    parser = argparse.ArgumentParser()
+    experiment.add_arguments(parser)
+    default = experiment.config_from_args(parser.parse_args([])).behavior
+    assert (default.lookback, default.tie) == ((2, 4), 1e-3)
+    paper = experiment.config_from_args(
+        parser.parse_args(["--prior", "0", "--lookback", "none"])).behavior
+    assert (paper.prior, paper.lookback) == (0.0, ())
+    longer = experiment.config_from_args(
+        parser.parse_args(["--lookback", "2,4,8", "--tie", "1e-9"])).behavior
+    assert (longer.lookback, longer.tie) == ((2, 4, 8), 1e-9)
+    with pytest.raises(SystemExit):
+        parser.parse_args(["--lookback", "2,four"])
+    with pytest.raises(ConfigError, match="lookback"):
+        experiment.config_from_args(parser.parse_args(["--lookback", "1"]))
