@@ -206,7 +206,8 @@ class RecognitionLog:
         A concept counts as active above this (Wander's activation).
     behaviors : list of ConceptBehavior
         The session's concept behaviors; the one recognising is chosen by
-        `smcl.concept_behavior.recognise` (the most active one when their ``prior`` is 0).
+        `smcl.concept_behavior.recognise` (the most active one when their ``prior`` is 0 and
+        their ``lookback`` is ``()``).
     """
 
     def __init__(self, labels: dict[str, str], categories: dict[str, str], floor: float,

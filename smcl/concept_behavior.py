@@ -114,10 +114,11 @@ class ConceptBehaviorConfig:
         whichever concept comes first; the prior picks the one met most often. Measured:
         docs/experiment.md.
     lookback : tuple of int
-        How `recognise` breaks ties (ours): the concepts whose distances over the last
-        ``track_length`` samples lie within `tie` of the least are compared again over the
-        last ``m * track_length`` samples, for each ``m`` in turn, before the prior decides
-        among those still tied. ``()`` (the reading before): the prior alone. Only tracking
+        How `recognise` breaks ties (ours): the concepts whose ``d`` (the distance the
+        activation stands for: over the last ``track_length`` samples with the default
+        horizon) lies within `tie` of the least are compared again over the last
+        ``m * track_length`` samples, for each ``m`` in turn (in the order given), before the
+        prior decides among those still tied. ``()`` (the reading before): the prior alone. Only tracking
         behaviors on exemplars can look back; a length that one of the tied behaviors cannot
         give is skipped. Default ``(2, 4)``: 2 s, then 4 s. Measured: docs/experiment.md.
     tie : float
@@ -163,10 +164,12 @@ class ConceptBehaviorConfig:
         if not isinstance(self.start_length, int) or self.start_length < 1:
             raise ConfigError(f"start_length must be an integer >= 1, got {self.start_length!r}")
         lookback = tuple(self.lookback) if isinstance(self.lookback, (tuple, list)) else None
-        if lookback is None or any(isinstance(m, bool) or not isinstance(m, int) or m < 2
-                                   for m in lookback):
+        if lookback is None or any(isinstance(m, bool) or not isinstance(m, (int, np.integer))
+                                   or m < 2 for m in lookback):
             raise ConfigError(f"lookback must be a tuple of integers >= 2, got {self.lookback!r}")
-        object.__setattr__(self, "lookback", lookback)
+        object.__setattr__(self, "lookback", tuple(int(m) for m in lookback))
+        if isinstance(self.tie, bool) or isinstance(self.prior, bool):
+            raise ConfigError(f"tie and prior must be numbers, got {self.tie!r}, {self.prior!r}")
         for name in ("start_tolerance", "silence_level", "abort_distance", "prior", "tie"):
             value = getattr(self, name)
             if not np.isfinite(value) or value < 0:
@@ -312,6 +315,8 @@ class ConceptBehavior(Behavior):
     def reset(self, rng: np.random.Generator | None = None) -> None:
         """Go idle and forget the recent sensor history."""
         keep = self.config.track_length if self.config.trigger == "track" else self._k + 1
+        if self._bank is not None:  # enough readings for a rebuilt bank to look back as far
+            keep *= max(self.config.lookback, default=1)
         self._history: deque[np.ndarray] = deque(maxlen=keep)
         self.replay_step: int | None = None
         self._executing: int | None = None  # replay position of this step, for executed()
@@ -446,7 +451,13 @@ class ConceptBehavior(Behavior):
         """Return the mean distance of the last ``m * track_length`` readings to the exemplars.
 
         The nearest stretch of any exemplar that long (`_ExemplarBank.nearest_over`); None while
-        idle, for a behavior without an exemplar bank, and before that many readings.
+        idle, for a behavior without an exemplar bank, before that many readings, and when no
+        exemplar holds a stretch that long.
+
+        Raises
+        ------
+        ValueError
+            If `m` is not an integer from 1 to the largest of ``config.lookback``.
         """
         if self._bank is None or self.activation == 0.0:
             return None

@@ -126,8 +126,9 @@ def test_recognise_looks_back_on_near_ties_only():
                                config=ConceptBehaviorConfig(tie=tie),
                                distance_over=lambda m: over.get(m))
 
-    # tied at 1 s; the rare one is nearer over 2 s
-    rare, common = stub(1, 0.0, 2, {2: 0.01, 4: 0.5}), stub(2, 0.0005, 50, {2: 0.02, 4: 0.1})
+    # tied at 1 s (the common one a little nearer, so the prior alone would take it); the rare
+    # one is nearer over 2 s
+    rare, common = stub(1, 0.0005, 2, {2: 0.01, 4: 0.5}), stub(2, 0.0, 50, {2: 0.02, 4: 0.1})
     assert recognise([common, rare], floor=0.1) is rare
     # tied at 1 s and 2 s: 4 s decides
     a, b = stub(1, 0.0, 50, {2: 0.01, 4: 0.3}), stub(2, 0.0, 2, {2: 0.0105, 4: 0.2})
@@ -146,6 +147,7 @@ def test_recognise_looks_back_on_near_ties_only():
     for bad in ((1,), (2, "4"), 2, (True,)):
         with pytest.raises(ConfigError, match="lookback"):
             ConceptBehaviorConfig(lookback=bad)
+    assert ConceptBehaviorConfig(lookback=[np.int64(2), 4]).lookback == (2, 4)
     with pytest.raises(ConfigError, match="tie"):
         ConceptBehaviorConfig(tie=-1.0)
 

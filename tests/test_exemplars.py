@@ -173,6 +173,12 @@ def test_a_behavior_picks_up_an_exemplar_its_concept_gains():
         b.step(v, 0.0)
     assert before < 0.45 and b.activation == pytest.approx(0.5)
     np.testing.assert_array_equal(b.command, new[45, N_S:])
+    # the rebuilt bank saw the readings the old one had, as far back as the lookback reaches
+    for v in new[45:120, :N_S]:
+        b.step(v, 0.0)
+    c.add_exemplar(old, limit=4)
+    b.step(new[120, :N_S], 0.0)
+    assert b.distance_over(4) == pytest.approx(0.0, abs=1e-12)
 
 
 def test_keeping_exemplars_changes_no_decision_of_the_learner(learned):
@@ -215,13 +221,19 @@ def test_the_bank_looks_back_as_a_brute_force_search_does():
     k, lookback = 5, 3
     bank = _ExemplarBank.of(exemplars, N_S, N_M, k, lookback=lookback)
     bank.REFRESH = 17
-    readings = rng.random((90, N_S))
+    readings = rng.random((130, N_S))
     readings[50:70] = exemplars[2][20:40, :N_S]  # 4 k samples of one exemplar, exactly
+    since = 0  # readings since the last reset
     for t, x in enumerate(readings):
+        if t == 100:  # a reset forgets the past: nothing to look back on until it refills
+            bank.reset()
+            since = 0
         bank.push(x)
-        for m in range(1, lookback + 1):
-            got = bank.nearest_over(m)
-            if t < m * k - 1:
+        since += 1
+        # the lengths asked in any order, some steps none (the sums of one step are reused)
+        for m in rng.permutation(lookback)[:rng.integers(0, lookback + 1)] + 1:
+            got = bank.nearest_over(int(m))
+            if since < m * k:
                 assert got is None
                 continue
             recent = readings[t - m * k + 1:t + 1]
@@ -229,7 +241,7 @@ def test_the_bank_looks_back_as_a_brute_force_search_does():
                         for e in exemplars for o in range(e.shape[0] - m * k)), default=np.inf)
             assert got == pytest.approx(best, rel=1e-9, abs=1e-12)
         if t == 69:
-            assert bank.nearest_over(3) < 1e-12
+            assert bank.nearest_over(3) < 1e-12 and bank.nearest_over(2) < 1e-12
     with pytest.raises(ValueError, match="m must be"):
         bank.nearest_over(4)
     # a stretch longer than every exemplar: none
