@@ -118,9 +118,10 @@ class ConceptBehaviorConfig:
         activation stands for: over the last ``track_length`` samples with the default
         horizon) lies within `tie` of the least are compared again over the last
         ``m * track_length`` samples, for each ``m`` in turn (in the order given), before the
-        prior decides among those still tied. ``()`` (the reading before): the prior alone. Only tracking
-        behaviors on exemplars can look back; a length that one of the tied behaviors cannot
-        give is skipped. Default ``(2, 4)``: 2 s, then 4 s. Measured: docs/experiment.md.
+        prior decides among those still tied. ``()`` (the reading before): the prior alone.
+        Only tracking behaviors on exemplars can look back; a length that one of the tied
+        behaviors cannot give is skipped. Default ``(2, 4)``: 2 s, then 4 s. Measured:
+        docs/experiment.md.
     tie : float
         Mean distances within this of the least count as tied (default 1e-3). Steady wall
         following gives several concepts ``d = 0`` to the last bit, and near it they differ by
@@ -242,7 +243,7 @@ def recognise(behaviors, floor: float) -> ConceptBehavior | None:
             if any(x is None for x in longer):
                 continue
             least = min(longer)
-            tied = [i for i, x in zip(tied, longer) if x <= least + tie]
+            tied = [i for i, x in zip(tied, longer, strict=True) if x <= least + tie]
     else:
         tied = range(len(active))
     best, best_score = None, np.inf
@@ -626,7 +627,7 @@ class _ExemplarBank:
         return row, max(float(d[row]), 0.0) / self.k
 
     def _closed(self, m: int) -> np.ndarray:
-        """The stretch starts ``o`` that cannot grow back to ``m k`` samples in their exemplar.
+        """Return the starts ``o`` of stretches that cannot grow back to ``m k`` in their exemplar.
 
         Indices, a superset of those of any shorter ``m`` (few: the exemplars' first samples).
         """
@@ -648,7 +649,8 @@ class _ExemplarBank:
         ValueError
             If `m` is not an integer from 1 to the bank's ``lookback``.
         """
-        if isinstance(m, bool) or not isinstance(m, (int, np.integer)) or not 1 <= m <= self.lookback:
+        if (isinstance(m, bool) or not isinstance(m, (int, np.integer))
+                or not 1 <= m <= self.lookback):
             raise ValueError(f"m must be an integer from 1 to {self.lookback}, got {m!r}")
         if m == 1:
             found = self.nearest()
