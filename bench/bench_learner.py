@@ -294,19 +294,24 @@ def _old_p_greater(d, mu):
     return p
 
 
-def _old_sliding_many(spectrum, dims, centers):
-    """Sliding before the speed-up: one forward and one inverse FFT per center."""
+def _old_sliding_many(spectrum, dims, centers, spans=None):
+    """Sliding before the speed-up: one forward and one inverse FFT per center.
+
+    The whole profile of every center; with `spans` (which the matcher now asks for) only the
+    entries it asked for are returned, as the new path computes them.
+    """
     from scipy import fft
 
     out = []
-    for center in centers:
+    for k, center in enumerate(centers):
         length = center.shape[0]
         c = center - spectrum.shift[dims]
         c_spec = fft.rfft(c[::-1], n=spectrum.n_fft, axis=0)
         full = fft.irfft((spectrum.spectrum[:, dims] * c_spec).sum(axis=1), n=spectrum.n_fft)
         cross = full[length - 1 : spectrum.length]
         win_sq = (spectrum.csum[length:, dims] - spectrum.csum[:-length, dims]).sum(axis=1)
-        out.append(np.maximum((win_sq + float(np.sum(c * c)) - 2.0 * cross) / length, 0.0))
+        profile = np.maximum((win_sq + float(np.sum(c * c)) - 2.0 * cross) / length, 0.0)
+        out.append(profile if spans is None else profile[spans[k][0] : spans[k][1]])
     return out
 
 
