@@ -49,6 +49,9 @@ __all__ = [
 _BLOCK_ROWS = 256
 # Rows of close means computed together against the run of columns their means allow.
 _TILE_ROWS = 32
+# The float32 scan lays its tiles in arrays by the width of their runs: up to 48, 192, 768
+# columns, and wider (`_scan_tiles`).
+_WIDTH_CLASSES = np.array([48, 192, 768])
 _U32 = float(np.finfo(np.float32).eps) / 2  # unit roundoffs
 _U64 = float(np.finfo(np.float64).eps) / 2
 
@@ -712,7 +715,7 @@ class _Rows:
         a_unit = (a - c.shift) / c.scale
         self.sub, self.raw = _windows(a_unit, c.m), _windows(a, c.m)
         self.sum_sq = _sliding_sum(a_unit * a_unit, c.m)
-        self.series = a
+        self.series, self.unit = a, a_unit
         self._m, self._mean, self._std = c.m, mean, std
         self._moments = None
         # the band in this pair's indices: lo < j - i < hi
@@ -1158,48 +1161,96 @@ def _scan_tiles(kernels, rows_d, tile_at, tile_first, tile_stop, runs):
     Returns per row (all dimensions' rows one after another): the best column ``j``, its exact
     distance ``lo_up`` (inf when banned), the float32 lower bound ``low32`` (``lo_up`` when
     clear), whether the best is clear of the second best, and whether the band bans every pair
-    of the run. The products and their reductions run per dimension, each over its own widest
-    run (padding every dimension to the widest of all cost more than the calls it saved); the
-    rest once for all.
+    of the run. Each tile's product is its own (its rows against its run of its dimension's
+    columns), but the tiles of all dimensions are laid, by the width of their runs, in a few
+    arrays (`_WIDTH_CLASSES`), each padded to its widest run: the band's mask and the
+    reductions are a few numpy calls for all dimensions, over less padding than one array per
+    dimension padded to its widest run (on the recorded session stream 143 M padded pairs
+    instead of 207 M, for 97 M computed). The numbers are those of one dimension at a time:
+    the same products, and a row's places past its run are -inf either way.
     """
     m, band = kernels[0].c.m, kernels[0].band
-    n = sum(r.size for r in rows_d)
+    n_d = np.array([r.size for r in rows_d])
+    n = int(n_d.sum())
     j = np.zeros(n, dtype=np.intp)
     g_max, second = np.full(n, -np.inf, dtype=np.float32), np.full(n, -np.inf, dtype=np.float32)
     lo_up = np.full(n, np.inf)
-    r0 = 0
-    for d, (kernel, rows) in enumerate(zip(kernels, rows_d, strict=True)):
-        c, t0, t1, span = kernel.c, tile_at[d], tile_at[d + 1], slice(r0, r0 + rows.size)
-        r0 += rows.size
-        width = int(runs[t0:t1].max())
-        if width == 0:  # no row needs a column: banned, below the columns left out (`out`)
-            continue
-        n_tiles = t1 - t0
-        padded = rows[np.minimum(np.arange(n_tiles * _TILE_ROWS), rows.size - 1)]
-        left = _augmented(kernel.side.sub[padded], None, right=False).reshape(
-            n_tiles, _TILE_ROWS, -1)
-        # (tiles, width): places in mean order; a tile's places past its run are -inf in g
-        firsts = tile_first[t0:t1]
-        at_col = np.minimum(firsts[:, None] + np.arange(width), c.cols.size - 1)
-        right = c.right_by_mean(np.float32)
-        g = np.full((n_tiles, _TILE_ROWS, width), -np.inf, dtype=np.float32)
-        for t, (c0, c1) in enumerate(zip(firsts.tolist(), tile_stop[t0:t1].tolist(),
-                                         strict=True)):
+    n_dims = len(kernels)
+    tiles_d = np.diff(tile_at)
+    dim_tile = np.repeat(np.arange(n_dims), tiles_d)
+    # a dimension none of whose rows needs a column is left as it is: banned, j = 0
+    width_d = np.maximum.reduceat(runs, tile_at[:-1]) if runs.size else np.zeros(0, np.intp)
+    live = width_d[dim_tile] > 0
+    if not live.any():
+        return _scan_intervals(kernels, rows_d, m, j, g_max, second, lo_up)
+    row_off = np.concatenate(([0], np.cumsum(n_d)[:-1]))
+    rows = np.concatenate(rows_d)
+    # the series of all dimensions laid end to end: a row's subsequence is one gather for all
+    units = [k.side.unit for k in kernels]
+    a_off = np.concatenate(([0], np.cumsum([u.size for u in units])[:-1]))
+    unit = _windows(np.concatenate(units), m)
+    n_cols = np.array([k.c.cols.size for k in kernels])
+    col_off = np.concatenate(([0], np.cumsum(n_cols)[:-1]))
+    by_mean = np.concatenate([k.c.by_mean for k in kernels])
+    rights = [k.c.right_by_mean(np.float32) for k in kernels]
+    # the live tiles, by width class; a tile's rows (the last repeated to fill it)
+    tiles = np.flatnonzero(live)
+    cls = np.searchsorted(_WIDTH_CLASSES, runs[tiles])
+    tiles = tiles[np.argsort(cls, kind="stable")]
+    cls = np.sort(cls)
+    td = dim_tile[tiles]
+    local0 = (tiles - tile_at[td]) * _TILE_ROWS  # the tile's first row among its dimension's
+    local = local0[:, None] + np.arange(_TILE_ROWS)  # (tiles, rows)
+    valid = local < n_d[td][:, None]
+    at_row = row_off[td][:, None] + np.minimum(local, n_d[td][:, None] - 1)
+    tile_rows = rows[at_row]
+    left = _augmented(unit[a_off[td][:, None] + tile_rows].reshape(-1, m), None,
+                      right=False).reshape(tiles.size, _TILE_ROWS, m + 1)
+    firsts, stops = tile_first[tiles], tile_stop[tiles]
+    bounds = np.flatnonzero(np.diff(cls)) + 1
+    for lo_t, hi_t in zip([0, *bounds.tolist()], [*bounds.tolist(), tiles.size], strict=True):
+        t_span = slice(lo_t, hi_t)
+        width = max(1, int(runs[tiles[t_span]].max()))
+        n_t = hi_t - lo_t
+        g = np.full((n_t, _TILE_ROWS, width), -np.inf, dtype=np.float32)
+        for t, (d, c0, c1) in enumerate(zip(td[t_span].tolist(), firsts[t_span].tolist(),
+                                             stops[t_span].tolist(), strict=True)):
             if c1 > c0:
-                np.matmul(left[t], right[:, c0:c1], out=g[t, :, : c1 - c0])
-        col_of = c.by_mean[at_col]  # (tiles, width): the columns
+                np.matmul(left[lo_t + t], rights[d][:, c0:c1], out=g[t, :, : c1 - c0])
+        # (tiles, width): the columns at the places of each tile's run
+        dd = td[t_span]
+        at_col = np.minimum(firsts[t_span, None] + np.arange(width), n_cols[dd][:, None] - 1)
+        col_of = by_mean[col_off[dd][:, None] + at_col]
         if band is not None:
-            banned = _in_band(col_of, padded.reshape(n_tiles, _TILE_ROWS), *band)
+            banned = _in_band(col_of, tile_rows[t_span], *band)
             if banned is not None:  # putmask: half the time of copyto(where=), same writes
                 np.putmask(g, banned, -np.inf)
-        g = g.reshape(n_tiles * _TILE_ROWS, width)[: rows.size]
-        at = np.arange(rows.size)
+        g = g.reshape(n_t * _TILE_ROWS, width)
+        at = np.arange(g.shape[0])
         best = g.argmax(axis=1)
-        g_max[span] = g[at, best]
+        top = g[at, best]
         g[at, best] = -np.inf
-        second[span] = g.max(axis=1)
-        j[span] = col_of[at // _TILE_ROWS, best]
-        lo_up[span] = kernel.exact(rows, j[span])
+        ok = valid[t_span].reshape(-1)
+        dest = at_row[t_span].reshape(-1)[ok]
+        g_max[dest] = top[ok]
+        second[dest] = g.max(axis=1)[ok]
+        j[dest] = col_of[at // _TILE_ROWS, best][ok]
+    # the exact distances of every live row's best, on the raw series laid end to end
+    dim_row = np.repeat(np.arange(n_dims), n_d)
+    now = np.flatnonzero((width_d > 0)[dim_row])
+    raw_a = [k.side.series for k in kernels]
+    raw_b = [k.c.series for k in kernels]
+    ra_off = np.concatenate(([0], np.cumsum([x.size for x in raw_a])[:-1]))
+    rb_off = np.concatenate(([0], np.cumsum([x.size for x in raw_b])[:-1]))
+    dn = dim_row[now]
+    diff = _windows(np.concatenate(raw_a), m)[ra_off[dn] + rows[now]] \
+        - _windows(np.concatenate(raw_b), m)[rb_off[dn] + j[now]]
+    lo_up[now] = np.einsum("ij,ij->i", diff, diff) / m
+    return _scan_intervals(kernels, rows_d, m, j, g_max, second, lo_up)
+
+
+def _scan_intervals(kernels, rows_d, m, j, g_max, second, lo_up):
+    """`_scan_tiles`' intervals from each row's two best float32 values and its best's distance."""
     g_max = g_max.astype(np.float64)
     banned = np.isinf(g_max)  # every pair of the run is a trivial match
     # per row: its dimension's constants, and the bound on G's rounding (`_err_row`)
