@@ -560,8 +560,9 @@ def motif_extrema_many(
     bulk of a call) run as one set of numpy calls for all of them, not one per dimension; each
     dimension's preparation and settling (`_Extrema`) stay its own.
     """
-    calls = [_Extrema(a, ok_a, c, start, wanted, all_wanted, mean, std)
-             for a, ok_a, c, mean, std in dims]
+    prepared = _units(dims)
+    calls = [_Extrema(a, ok_a, c, start, wanted, all_wanted, mean, std, unit)
+             for (a, ok_a, c, mean, std), unit in zip(dims, prepared, strict=True)]
     for group in _by_band([x for x in calls if x.guessing]):
         found = _guess([x.kernel for x in group], [x.rows for x in group],
                        [x.is_wanted for x in group])
@@ -587,6 +588,47 @@ def motif_extrema_many(
     return [x.finish() for x in calls]
 
 
+def _units(dims) -> list:
+    """Each dimension's rows in its columns' unit, computed for all dimensions at once.
+
+    Per dimension ``(unit, sum_sq, raw, sub, raw_sub)``: ``(a - shift) / scale`` in the
+    columns' unit, its sliding sums of squares, a copy of `a` and the subsequences of both
+    (the same numbers as `_Rows` computes alone: the
+    same element-wise steps, and cumsum adds along a row one term after another either way), as
+    rows of (dims, n) arrays. None for a dimension whose series' length or ŵ differs from the
+    first's, or not float64 (it is computed alone).
+    """
+    if not dims:
+        return []
+    n, m = dims[0][0].shape[0], dims[0][2].m
+    same = [isinstance(a, np.ndarray) and a.dtype == np.float64 and a.ndim == 1
+            and a.shape[0] == n and c.m == m for a, _, c, _, _ in dims]
+    at = [k for k, ok in enumerate(same) if ok]
+    out: list = [None] * len(dims)
+    if len(at) < 2:
+        return out
+    raw = np.array([dims[k][0] for k in at])
+    shift = np.array([dims[k][2].shift for k in at])
+    scale = np.array([dims[k][2].scale for k in at])
+    unit = (raw - shift[:, None]) / scale[:, None]
+    csum = np.empty((len(at), n + 1))
+    csum[:, 0] = 0.0
+    np.cumsum(unit * unit, axis=1, out=csum[:, 1:])
+    sum_sq = csum[:, m:] - csum[:, :-m]
+    step = n * unit.itemsize
+    for row, k in enumerate(at):
+        out[k] = (unit[row], sum_sq[row], raw[row], _row_windows(unit, row * step, m),
+                  _row_windows(raw, row * step, m))
+    return out
+
+
+def _row_windows(base: np.ndarray, offset: int, m: int) -> np.ndarray:
+    """`_windows` of the row of the C-ordered 2-D `base` (owning its data) at byte `offset`."""
+    out = np.ndarray((base.shape[1] - m + 1, m), base.dtype, base, offset, (base.itemsize,) * 2)
+    out.flags.writeable = False
+    return out
+
+
 def _by_band(calls: list[_Extrema]) -> list[list[_Extrema]]:
     """Group the calls by band and ŵ (one group for the dimensions of a window pair)."""
     groups: dict = {}
@@ -605,11 +647,12 @@ class _Extrema:
     returns `motif_extrema`'s result.
     """
 
-    def __init__(self, a, ok_a, c: MotifColumns, start, wanted, all_wanted, mean, std) -> None:
+    def __init__(self, a, ok_a, c: MotifColumns, start, wanted, all_wanted, mean, std,
+                 unit=None) -> None:
         self.c, self.all_wanted, self.todo, self.guessing = c, all_wanted, None, False
         self.rest, self.planning = None, False
         self.ok_a = ok_a = np.asarray(ok_a, dtype=bool)
-        self.side = side = _Rows(a, c, start, mean, std)
+        self.side = side = _Rows(a, c, start, mean, std, unit)
         na = side.sub.shape[0]
         self.rows = rows = np.flatnonzero(ok_a)
         self.known = known = c.table.rebase(side.start, na)
@@ -710,11 +753,16 @@ def _moments(x: np.ndarray, m: int, mean=None, std=None):
 class _Rows:
     """One dimension of ``w_new`` in a `MotifColumns`' unit: the kernel's rows."""
 
-    def __init__(self, a: np.ndarray, c: MotifColumns, start: int, mean, std) -> None:
+    def __init__(self, a: np.ndarray, c: MotifColumns, start: int, mean, std,
+                 unit=None) -> None:
         self.start = int(start)
-        a_unit = (a - c.shift) / c.scale
-        self.sub, self.raw = _windows(a_unit, c.m), _windows(a, c.m)
-        self.sum_sq = _sliding_sum(a_unit * a_unit, c.m)
+        if unit is None:
+            a_unit = (a - c.shift) / c.scale
+            self.sum_sq = _sliding_sum(a_unit * a_unit, c.m)
+            self.sub, self.raw = _windows(a_unit, c.m), _windows(a, c.m)
+        else:  # made with the other dimensions' (`_units`); `a` itself stays the series (its
+            # layout steers numpy's sums in `_moments`)
+            a_unit, self.sum_sq, _, self.sub, self.raw = unit
         self.series, self.unit = a, a_unit
         self._m, self._mean, self._std = c.m, mean, std
         self._moments = None

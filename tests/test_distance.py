@@ -518,3 +518,30 @@ def test_dimensions_together_give_each_dimension_s_answers():
             finite = np.isfinite(e[0])
             np.testing.assert_array_equal(g[1][finite], e[1][finite])
             assert g[2] == e[2]
+
+
+def test_rows_made_together_are_each_dimension_s_own():
+    """`_units` (every dimension's rows in its columns' unit at once) gives `_Rows`' arrays.
+
+    Bit for bit, for strided columns of one window, with a flat stretch; a series of another
+    length or dtype is left to `_Rows` alone.
+    """
+    from smcl.distance import MotifColumns, _Rows, _units
+
+    rng = np.random.default_rng(11)
+    x = rng.standard_normal((700, 6)) * rng.random(6) * 5 + rng.standard_normal(6)
+    x[100:300, 3] = 0.25
+    m, n_sub = 24, 700 - 24 + 1
+    cols = [MotifColumns(x[:, k] * 1.1 + 0.3, np.ones(n_sub, bool), m, (-120, 120))
+            for k in range(6)]
+    dims = [(x[:, k], None, cols[k], None, None) for k in range(6)]
+    dims += [(x[:500, 0], None, cols[0], None, None),
+             (x[:, 1].astype(np.float32), None, cols[1], None, None)]
+    made = _units(dims)
+    assert made[6] is None and made[7] is None
+    for (a, _, c, _, _), unit in zip(dims[:6], made[:6], strict=True):
+        alone, together = _Rows(a, c, 0, None, None), _Rows(a, c, 0, None, None, unit)
+        for name in ("sub", "raw", "sum_sq", "unit", "series"):
+            got, expected = getattr(together, name), getattr(alone, name)
+            assert got.shape == expected.shape and got.dtype == expected.dtype
+            assert np.ascontiguousarray(got).tobytes() == np.ascontiguousarray(expected).tobytes()
