@@ -285,6 +285,7 @@ def _learn(cfg: ExperimentConfig, session: int, learner: ConceptLearner | None =
     if learner.t != len(truth.kinds):
         raise ConfigError("the truth log must cover exactly the samples the learner has seen")
     learner.enabled = True
+    first = len(truth.kinds)
     recording = _SessionRecording(cfg, session)
     try:
         with Session(cfg.world, seed=session_seed(cfg.seed, session), learner=learner,
@@ -293,6 +294,9 @@ def _learn(cfg: ExperimentConfig, session: int, learner: ConceptLearner | None =
             summary = s.run(minutes=cfg.learning_minutes)
     finally:
         recording.close()
+    met = interactions(truth.kinds[first:], truth.things[first:], truth.in_range[first:],
+                       corner_steps=cfg.corner_steps)
+    summary["met"] = {k: sum(i.kind == k for i in met) for k in TYPES}
     return learner, truth, summary, score_long_term(learner, truth, cfg.corner_steps)
 
 
@@ -484,6 +488,8 @@ def learning_rows(cfg: ExperimentConfig, learned: dict) -> list[dict]:
     session; ``partial``, ``extra``, ``duplicate`` count the concepts the session added to it (with
     ``memory="lifelong"`` the memory keeps what earlier sessions learned, and each concept is
     counted once, in the session that learned it; ``held`` counts the whole memory).
+    ``met`` counts the session's interactions per type (`app.scoring.interactions`, from the
+    ground truth: what there was to learn from, for the reader; the learner never sees it).
     """
     rows = []
     held: set[int] = set()  # lifelong: the concepts earlier learning sessions left
@@ -506,6 +512,7 @@ def learning_rows(cfg: ExperimentConfig, learned: dict) -> list[dict]:
             "unlabelled": cats.count("unlabelled"),
             "partial_before_merge": raw_cats.count("partial"),
             "held": {k: all_cats.count(k) for k in ("basic", "partial", "extra", "duplicate")},
+            "met": dict(outcome.summary.get("met", {})),
             "merged": {str(k): v for k, v in sorted(outcome.merged.items())},
             "concepts": [
                 {"id": s.id, "label": s.label, "category": s.category, "purity": s.purity,
@@ -552,13 +559,16 @@ def format_table(result: dict) -> str:
         f"corner steps: {p.get('corner_steps', 0)}, seed {p['seed']})",
         "",
         f"{'learning session':>16} {'basic (of 4)':>13} {'extra':>6} {'partial':>8} "
-        f"{'(unmerged)':>10} {'duplicate':>10} {'types learned'}",
+        f"{'(unmerged)':>10} {'duplicate':>10} {'met cyl/cube/wall/corner':>25} "
+        f"{'types learned'}",
     ]
     rows = result["learning_sessions"]
     for r in rows:
+        met = r.get("met")
+        met = "/".join(str(met.get(k, 0)) for k in TYPES) if met else "-"
         lines.append(f"{r['session']:>16} {r['basic_learned']:>13} {r['extra']:>6} "
                      f"{r['partial']:>8} {r['partial_before_merge']:>10} {r['duplicate']:>10} "
-                     f"{', '.join(r['basic_types'])}")
+                     f"{met:>25} {', '.join(r['basic_types'])}")
     n = max(1, len(rows))
     acc = result["recognition"]["accuracy"]
     paper = result["paper"]

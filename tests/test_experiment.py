@@ -8,7 +8,7 @@ import pytest
 
 from app import experiment
 from app.experiment import ExperimentConfig, RecognitionLog, run_experiment, session_seed
-from app.scoring import TYPES
+from app.scoring import TYPES, interactions
 from app.session import Observer, Session
 from app.world import WorldConfig
 from smcl import ConfigError, LearnerConfig
@@ -85,6 +85,12 @@ def test_short_protocol_learns_labelled_concepts_and_scores_recognition(learned,
     experiment.write_json(result, path)
     assert json.loads(path.read_text())["protocol"]["sessions"] == 2
     assert "recognition accuracy" in experiment.format_table(result)
+    # what the session met, from its ground truth: its interactions per type
+    met = interactions(learned[1].kinds, learned[1].things, learned[1].in_range,
+                       corner_steps=CFG.corner_steps)
+    assert row["met"] == {k: sum(i.kind == k for i in met) for k in TYPES}
+    assert sum(row["met"].values()) == len(met) > 0
+    assert "/".join(str(row["met"][k]) for k in TYPES) in experiment.format_table(result)
 
 
 def test_partial_over_full_counts_steps_where_both_are_active():
@@ -200,11 +206,16 @@ def test_learning_sessions_can_run_longer_than_evaluation_sessions():
 def test_lifelong_memory_carries_concepts_across_learning_sessions(learned):
     learner, truth, _, _ = copy.deepcopy(learned)
     first = {c.id for c in learner.long_term}
-    learner, truth, _, scores = experiment._learn(CFG, 2, learner, truth)
+    learner, truth, summary, scores = experiment._learn(CFG, 2, learner, truth)
     assert learner.t == len(truth.kinds) == 2 * 4 * 60 * 20
     assert first, "nothing learned in the first session"
     assert first <= {c.id for c in learner.long_term}  # nothing learned first is forgotten
     assert len(scores) == len(learner.long_term)
+    # the second session's encounters are its own, not the first's again
+    start = 4 * 60 * 20
+    met = interactions(truth.kinds[start:], truth.things[start:], truth.in_range[start:],
+                       corner_steps=CFG.corner_steps)
+    assert summary["met"] == {k: sum(i.kind == k for i in met) for k in TYPES}
 
 
 def test_save_writes_one_verifiable_recording_per_session(tmp_path):
