@@ -876,7 +876,8 @@ class _MotifKernel:
         """Make exact the minima that count; return the smallest distance and its row.
 
         Those are the wanted rows' (all, or those that can hold the smallest of them) and the
-        known rows' that can hold the smallest distance of all.
+        known rows' that can hold the smallest distance of all. The row is -1 when nothing
+        needed resolving (callers want the distance).
         """
         k_ = self.known
         if not all_wanted and want.size:
@@ -888,14 +889,15 @@ class _MotifKernel:
         if low > 0.0:  # nothing is below 0
             todo[have[k_.lo_low[have] <= low]] = True
         todo &= ~k_.lo_exact
-        if todo.any():
-            # what each row's minimum is needed for: at most the smallest known, and for the
-            # wanted rows at most the smallest wanted (each, when all are wanted)
-            bounds = np.full(k_.known.size, low)
-            if want.size:
-                bounds[want] = np.inf if all_wanted else max(float(k_.lo_up[want].min()), low)
-            todo = np.flatnonzero(todo)
-            self.resolve_min(todo, bounds[todo])
+        todo = np.flatnonzero(todo)
+        if not todo.size:  # nothing resolved: the smallest is the one known
+            return low, -1
+        # what each row's minimum is needed for: at most the smallest known, and for the
+        # wanted rows at most the smallest wanted (each, when all are wanted)
+        bounds = np.full(k_.known.size, low)
+        if want.size:
+            bounds[want] = np.inf if all_wanted else max(float(k_.lo_up[want].min()), low)
+        self.resolve_min(todo, bounds[todo])
         return self.smallest(rows)
 
     def settle_largest(self, rows: np.ndarray) -> float:
