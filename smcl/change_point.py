@@ -52,6 +52,8 @@ _EAGER_RHO = 0.5
 #: what `_stats` returns, and the part of it that `_shape` reads
 _STAT_KEYS = ("mean", "std", "slope", "spread", "silent", "flat")
 _SHAPE_STATS = ("mean", "flat", "silent")
+#: `RSST.update` tests a sample of up to this many values in Python, a longer one with numpy
+_FEW = 32
 # ---------------------------------------------------------------------------------- kernels
 def _geometry(config: LearnerConfig) -> tuple[int, int, int, int]:
     """Return ``(w, n, g, L)``: Hankel window, columns, gap and span ``L = w + n - 1``."""
@@ -422,8 +424,11 @@ class RSST:
             `x` is not a finite numeric vector of length ``n_dims``, or has a value above
             1e100 in magnitude (its square would overflow); nothing changes.
         """
+        # every value within MAX_ABS (NaN fails the comparison too); a few values as Python
+        # floats (`_FEW`: 3.7 us against 7.5 us for numpy's abs and max of ten)
         if not (type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (self.n_dims,)
-                and x.size and np.abs(x).max() <= MAX_ABS):  # NaN fails the comparison too
+                and x.size and (all(-MAX_ABS <= v <= MAX_ABS for v in x.tolist())
+                                if x.size <= _FEW else np.abs(x).max() <= MAX_ABS)):
             x = check_vector(x, self.n_dims)  # the general case, and the error that says why
         s, keep = self.n_seen, self._keep
         self._buf[:, s % keep] = x
