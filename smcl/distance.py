@@ -47,8 +47,10 @@ __all__ = [
 # Rows of the distance matrix computed at a time: a (256 x 2377) float32 block is 2.4 MB and
 # stays in cache while it is reduced (never materialise the whole matrix).
 _BLOCK_ROWS = 256
-# Rows of close means computed together against the run of columns their means allow.
-_TILE_ROWS = 32
+# Rows of close means computed together against the run of columns their means allow: 16
+# since the tiles of all dimensions are reduced together (`_scan_tiles`; 32 before, when
+# each dimension's tiles were a call of their own and more, narrower tiles did not pay).
+_TILE_ROWS = 16
 # The float32 scan lays its tiles in arrays by the width of their runs: up to 48, 192, 768
 # columns, and wider (`_scan_tiles`).
 _WIDTH_CLASSES = np.array([48, 192, 768])
@@ -1215,9 +1217,10 @@ def _scan_tiles(kernels, rows_d, tile_at, tile_first, tile_stop, runs):
     columns), but the tiles of all dimensions are laid, by the width of their runs, in a few
     arrays (`_WIDTH_CLASSES`), each padded to its widest run: the band's mask and the
     reductions are a few numpy calls for all dimensions, over less padding than one array per
-    dimension padded to its widest run (on the recorded session stream 143 M padded pairs
-    instead of 207 M, for 97 M computed). The numbers are those of one dimension at a time:
-    the same products, and a row's places past its run are -inf either way.
+    dimension padded to its widest run (on the recorded session stream, tiles of 32 rows:
+    143 M padded pairs instead of 207 M, for 97 M computed; of 16 rows: 96 M padded, 60 M
+    computed). The numbers are those of one dimension at a time: the same products, and a
+    row's places past its run are -inf either way.
     """
     m, band = kernels[0].c.m, kernels[0].band
     n_d = np.array([r.size for r in rows_d])
