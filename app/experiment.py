@@ -663,6 +663,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--l-min", type=int, default=d.learner.l_min,
                         help="shortest concept in samples (paper: 120 = 6 s); the other lengths "
                              "follow it as in the paper")
+    parser.add_argument("--working-memory", type=int, default=d.learner.working_memory_size,
+                        metavar="N",
+                        help="windows the learner's working memory W holds (paper: 10)")
     parser.add_argument("--horizon", type=int, default=d.behavior.horizon,
                         help="time constant (steps) of a concept behavior's prediction error; "
                              "0 = the paper's mean since the replay started (default 1 with "
@@ -715,7 +718,8 @@ def config_from_args(args) -> ExperimentConfig:
                             learner=LearnerConfig(l_min=args.l_min, scale_quantile=args.quantile,
                                                   exemplars=args.exemplars,
                                                   exemplar_margin=args.exemplar_margin,
-                                                  grow=args.grow),
+                                                  grow=args.grow,
+                                                  working_memory_size=args.working_memory),
                             **kwargs)
 
 

@@ -298,3 +298,16 @@ def test_recognition_flags_reach_the_behaviors_config():
         parser.parse_args(["--lookback", "2,four"])
     with pytest.raises(ConfigError, match="lookback"):
         experiment.config_from_args(parser.parse_args(["--lookback", "1"]))
+
+
+def test_working_memory_flag_reaches_the_learner_config():
+    import argparse
+
+    parser = argparse.ArgumentParser()
+    experiment.add_arguments(parser)
+    default = experiment.config_from_args(parser.parse_args([])).learner
+    assert default.working_memory_size == ExperimentConfig().learner.working_memory_size
+    paper = experiment.config_from_args(parser.parse_args(["--working-memory", "10"])).learner
+    assert paper.working_memory_size == 10
+    with pytest.raises(ConfigError, match="working_memory_size"):
+        experiment.config_from_args(parser.parse_args(["--working-memory", "0"]))
