@@ -53,6 +53,7 @@ from app.session import Session
 from app.world import WorldConfig
 from smcl.concept_behavior import (
     MODELS,
+    TIE_BREAKS,
     TRIGGERS,
     ConceptBehavior,
     ConceptBehaviorConfig,
@@ -467,8 +468,9 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
                      "trigger": cfg.behavior.trigger, "track_length": cfg.behavior.track_length,
                      "scale_quantile": cfg.learner.scale_quantile, "model": cfg.behavior.model,
                      "prior": cfg.behavior.prior, "lookback": list(cfg.behavior.lookback),
-                     "tie": cfg.behavior.tie,
+                     "tie": cfg.behavior.tie, "tie_break": cfg.behavior.tie_break,
                      "exemplars": cfg.learner.exemplars,
+                     "working_memory": cfg.learner.working_memory_size,
                      "exemplar_margin": cfg.learner.exemplar_margin, "grow": cfg.learner.grow,
                      "corner_steps": cfg.corner_steps, "workers": cfg.workers},
         "learning_sessions": rows,
@@ -555,7 +557,9 @@ def format_table(result: dict) -> str:
         f"{p.get('exemplars')} (margin {p.get('exemplar_margin')}), horizon: {p['horizon']}, "
         f"CMD d_x quantile: {p.get('scale_quantile')}, merge partials: {p['merge_partials']}, "
         f"adapt: {p.get('adapt', False)}, grow: {p.get('grow', False)}, "
-        f"prior: {p.get('prior', 0)}, lookback: {p.get('lookback', [])} (tie {p.get('tie', 0)}), "
+        f"prior: {p.get('prior', 0)}, lookback: {p.get('lookback', [])} (tie {p.get('tie', 0)}, "
+        f"then {p.get('tie_break', 'count')}), "
+        f"working memory: {p.get('working_memory', 10)}, "
         f"corner steps: {p.get('corner_steps', 0)}, seed {p['seed']})",
         "",
         f"{'learning session':>16} {'basic (of 4)':>13} {'extra':>6} {'partial':>8} "
@@ -653,6 +657,10 @@ def add_arguments(parser) -> None:
                              "prior alone)")
     parser.add_argument("--tie", type=float, default=d.behavior.tie,
                         help="distances within this of the least count as tied in recognition")
+    parser.add_argument("--tie-break", choices=TIE_BREAKS, default=d.behavior.tie_break,
+                        help="recognition among concepts still tied after the lookback: the one "
+                             "met most often (count) or the one whose exemplars hold most "
+                             "stretches like the last second (share)")
     parser.add_argument("--exemplars", type=int, default=d.learner.exemplars,
                         help="instances a concept keeps as exemplars (0 = none, the paper's)")
     parser.add_argument("--exemplar-margin", type=int, default=d.learner.exemplar_margin,
@@ -708,7 +716,8 @@ def config_from_args(args) -> ExperimentConfig:
         kwargs["workers"] = args.workers
     behavior = ConceptBehaviorConfig(trigger=args.trigger, horizon=args.horizon or None,
                                      track_length=args.track_length, model=args.model,
-                                     prior=args.prior, lookback=args.lookback, tie=args.tie)
+                                     prior=args.prior, lookback=args.lookback, tie=args.tie,
+                                     tie_break=args.tie_break)
     return ExperimentConfig(sessions=args.sessions, learn_every=args.learn_every,
                             minutes=args.minutes, learn_minutes=args.learn_minutes,
                             seed=args.seed, memory=args.memory,

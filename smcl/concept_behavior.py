@@ -62,6 +62,7 @@ from smcl.errors import ConfigError, check_vector
 TRIGGERS = ("start_match", "loop", "track")
 COMPARES = ("sensorimotor", "sensors")
 MODELS = ("exemplars", "center")
+TIE_BREAKS = ("count", "share")
 
 
 class ConceptLike(Protocol):
@@ -126,6 +127,15 @@ class ConceptBehaviorConfig:
         Mean distances within this of the least count as tied (default 1e-3). Steady wall
         following gives several concepts ``d = 0`` to the last bit, and near it they differ by
         little more than the sensors' noise; 1e-9 (exact ties only) and 1e-2 measured worse.
+    tie_break : {"count", "share"}
+        How `recognise` decides among the behaviors still tied after the `lookback`.
+        ``"count"`` (the reading before): the least ``d - λ ln n``, the concept met most often.
+        ``"share"`` (ours): the concept for which what the robot senses is most typical, the
+        largest share of its exemplars' 1-s stretches within `tie` of the least distance
+        (`ConceptBehavior.share_within`), then the count. A concept that only passes through a
+        state (a corner concept holds wall following before and after its turn) then gives
+        that state to the concept that lives in it (the wall concept). Measured:
+        docs/experiment.md.
     horizon : int or None
         None (the paper): ``d`` is the distance summed since the replay started over the steps
         executed since. An integer H (ours): ``d`` is an exponentially weighted mean with a time
@@ -149,6 +159,7 @@ class ConceptBehaviorConfig:
     prior: float = 1e-5
     lookback: tuple[int, ...] = (2, 4)
     tie: float = 1e-3
+    tie_break: str = "count"
 
     def __post_init__(self) -> None:
         """Reject settings that cannot work."""
@@ -156,6 +167,8 @@ class ConceptBehaviorConfig:
             raise ConfigError(f"compare must be one of {COMPARES}, got {self.compare!r}")
         if self.model not in MODELS:
             raise ConfigError(f"model must be one of {MODELS}, got {self.model!r}")
+        if self.tie_break not in TIE_BREAKS:
+            raise ConfigError(f"tie_break must be one of {TIE_BREAKS}, got {self.tie_break!r}")
         if self.trigger not in TRIGGERS:
             raise ConfigError(f"trigger must be one of {TRIGGERS}, got {self.trigger!r}")
         if self.horizon is not None and (not isinstance(self.horizon, int) or self.horizon < 1):
@@ -198,6 +211,10 @@ def recognise(behaviors, floor: float) -> ConceptBehavior | None:
        give (no exemplar bank, too few readings) is skipped.
     2. Of those left, the one with the least ``d - λ ln n`` wins: ``n`` its concept's instances
        (``concept.n``; 1 for a concept without a count), ``λ`` the shared ``config.prior``.
+       With ``config.tie_break = "share"`` (and a lookback) the one with the largest share of
+       its exemplars' stretches within ``tie`` of the least ``d`` wins first
+       (`ConceptBehavior.share_within`; a behavior without exemplars has share 0), and
+       ``d - λ ln n`` decides between equal shares.
 
     With ``prior = 0`` and ``lookback = ()`` this is the most active one (the paper's rule); the
     first in order wins an exact tie.
@@ -222,11 +239,12 @@ def recognise(behaviors, floor: float) -> ConceptBehavior | None:
     """
     behaviors = list(behaviors)
     rules = {(b.config.prior, tuple(getattr(b.config, "lookback", ())),
-              getattr(b.config, "tie", 0.0)) for b in behaviors}
+              getattr(b.config, "tie", 0.0), getattr(b.config, "tie_break", "count"))
+             for b in behaviors}
     if len(rules) > 1:
         raise ConfigError("the concept behaviors given to recognise must share one prior, "
-                          f"lookback and tie, got {sorted(rules)}")
-    prior, lookback, tie = rules.pop() if rules else (0.0, (), 0.0)
+                          f"lookback, tie and tie_break, got {sorted(rules)}")
+    prior, lookback, tie, tie_break = rules.pop() if rules else (0.0, (), 0.0, "count")
     active = [b for b in behaviors if b.activation > floor]
     if not active:
         return None
@@ -246,6 +264,12 @@ def recognise(behaviors, floor: float) -> ConceptBehavior | None:
             tied = [i for i, x in zip(tied, longer, strict=True) if x <= least + tie]
     else:
         tied = range(len(active))
+    share = {}
+    if tie_break == "share" and lookback and len(tied) > 1:
+        level = min(d) + tie
+        share = {i: active[i].share_within(level) for i in tied}
+        most = max(share.values())
+        tied = [i for i in tied if share[i] == most]
     best, best_score = None, np.inf
     for i in tied:
         n = max(float(getattr(active[i].concept, "n", 1)), 1.0)
@@ -464,6 +488,18 @@ class ConceptBehavior(Behavior):
             return None
         return self._bank.nearest_over(m)
 
+    def share_within(self, level: float) -> float:
+        """Return the share of the exemplars' stretches whose distance now is at most `level`.
+
+        Over the valid ``track_length``-long stretches of the exemplar bank (those
+        `_ExemplarBank.nearest` may choose), their mean distance to the last readings against
+        `level`: how typical of the concept what the robot senses is. 0 while idle and for a
+        behavior without an exemplar bank.
+        """
+        if self._bank is None or self.activation == 0.0:
+            return 0.0
+        return self._bank.share(level)
+
     def _add_distance(self, distance: float) -> None:
         """Count one executed step's distance, forgetting the past at rate 1/H with a horizon."""
         if self.config.horizon is not None:
@@ -625,6 +661,18 @@ class _ExemplarBank:
         d = np.where(self._invalid, np.inf, self._d)
         row = int(np.argmin(d))
         return row, max(float(d[row]), 0.0) / self.k
+
+    def share(self, level: float) -> float:
+        """Return the share of valid stretches with a mean distance of at most `level`.
+
+        0 before ``k`` readings.
+        """
+        if self._d is None:
+            return 0.0
+        valid = ~self._invalid
+        if not valid.any():
+            return 0.0
+        return float(np.mean(self._d[valid] / self.k <= level))
 
     def _closed(self, m: int) -> np.ndarray:
         """Return the starts ``o`` of stretches that cannot grow back to ``m k`` in their exemplar.

@@ -255,3 +255,29 @@ def test_track_trigger_finds_the_phase_wherever_the_signal_enters_the_concept():
     np.testing.assert_allclose(cmds[-1], center[130, 1:])
     with pytest.raises(ConfigError, match="track_length"):
         ConceptBehaviorConfig(trigger="track", track_length=1)
+
+
+def test_recognise_by_share_among_the_still_tied_then_by_count():
+    def stub(cid, d, n, share, over=None):
+        over = over or {2: 0.0, 4: 0.0}
+        return SimpleNamespace(activation=activation_of(d), concept=SimpleNamespace(id=cid, n=n),
+                               config=ConceptBehaviorConfig(tie_break="share"),
+                               distance_over=lambda m: over.get(m),
+                               share_within=lambda level: share)
+
+    # tied all the way back: the larger share wins over the larger count
+    typical, frequent = stub(1, 0.0, 2, 0.9), stub(2, 0.0, 50, 0.4)
+    assert recognise([frequent, typical], floor=0.1) is typical
+    # equal shares: the count decides, as with tie_break="count"
+    a, b = stub(1, 0.0, 2, 0.5), stub(2, 0.0, 50, 0.5)
+    assert recognise([a, b], floor=0.1) is b
+    # share only decides among the tied: a nearer one wins whatever the shares
+    near, far = stub(1, 0.01, 2, 0.1), stub(2, 0.02, 2, 1.0)
+    assert recognise([far, near], floor=0.1) is near
+    # the lookback still comes first: the one nearer over 2 s wins though its share is smaller
+    past, share = stub(1, 0.0, 2, 0.1, {2: 0.0, 4: 0.0}), stub(2, 0.0, 2, 1.0, {2: 0.5})
+    assert recognise([share, past], floor=0.1) is past
+    with pytest.raises(ConfigError, match="tie_break"):
+        recognise([stub(1, 0.0, 1, 0.5), SimpleNamespace(
+            activation=0.5, concept=SimpleNamespace(id=3, n=1),
+            config=ConceptBehaviorConfig())], floor=0.1)

@@ -275,3 +275,35 @@ def test_ties_over_the_last_second_are_broken_by_looking_further_back():
         if lookback:
             assert bs[0].distance_over(2) < 1e-12 < bs[1].distance_over(2)
         assert recognise(bs, floor=0.1).concept.id == expected
+
+
+def test_the_share_tie_break_gives_a_state_to_the_concept_that_lives_in_it():
+    """Two concepts hold steady following exactly; one only passes through it (a corner).
+
+    Over the last 1, 2 and 4 s both are at distance 0, so the lookback cannot part them. The
+    count gives the state to the concept met more often (the corner one here); the share to
+    the one whose exemplars are mostly that state.
+    """
+    steady = np.tile([0.3, 0.0, 0.0, 1.0, 1.0], (200, 1))
+    turn = steady.copy()
+    turn[90:130, 1] = np.sin(np.linspace(0, np.pi, 40))  # the front sensor sees a second wall
+    turn[90:130, 3] = -1.0
+    wall = Concept(id=1, center=steady[:120, [0, 3]], dims=(0, 3), mu=0.1, sigma=0.01, n=4)
+    corner = Concept(id=2, center=turn[:120, [0, 3]], dims=(0, 3), mu=0.1, sigma=0.01, n=20)
+    for c, e in ((wall, steady), (corner, turn)):
+        c.add_exemplar(e, limit=4)
+    winners = {}
+    for tie_break in ("count", "share"):
+        config = ConceptBehaviorConfig(tie_break=tie_break)
+        bs = [ConceptBehavior(c, N_S, N_M, config) for c in (wall, corner)]
+        for _ in range(100):
+            for b in bs:
+                b.step(np.array([0.3, 0.0, 0.0]), 0.0)
+        assert [b.activation for b in bs] == [0.5, 0.5]
+        assert [b.distance_over(4) for b in bs] == [0.0, 0.0]
+        share = [b.share_within(1e-3) for b in bs]
+        assert share[0] == 1.0 and 0.5 < share[1] < 1.0
+        winners[tie_break] = recognise(bs, floor=0.1).concept.id
+    assert winners == {"count": 2, "share": 1}
+    with pytest.raises(ConfigError, match="tie_break"):
+        ConceptBehaviorConfig(tie_break="vote")
