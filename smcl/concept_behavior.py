@@ -264,7 +264,6 @@ def recognise(behaviors, floor: float) -> ConceptBehavior | None:
             tied = [i for i, x in zip(tied, longer, strict=True) if x <= least + tie]
     else:
         tied = range(len(active))
-    share = {}
     if tie_break == "share" and lookback and len(tied) > 1:
         level = min(d) + tie
         share = {i: active[i].share_within(level) for i in tied}

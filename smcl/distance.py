@@ -593,8 +593,8 @@ def motif_extrema_many(
 def _units(dims) -> list:
     """Each dimension's rows in its columns' unit, computed for all dimensions at once.
 
-    Per dimension ``(unit, sum_sq, raw, sub, raw_sub)``: ``(a - shift) / scale`` in the
-    columns' unit, its sliding sums of squares, a copy of `a` and the subsequences of both
+    Per dimension ``(unit, sum_sq, sub, raw_sub)``: ``(a - shift) / scale`` in the columns'
+    unit, its sliding sums of squares, and the subsequences of it and of `a` (from a copy)
     (the same numbers as `_Rows` computes alone: the
     same element-wise steps, and cumsum adds along a row one term after another either way), as
     rows of (dims, n) arrays. None for a dimension whose series' length or ŵ differs from the
@@ -619,7 +619,7 @@ def _units(dims) -> list:
     sum_sq = csum[:, m:] - csum[:, :-m]
     step = n * unit.itemsize
     for row, k in enumerate(at):
-        out[k] = (unit[row], sum_sq[row], raw[row], _row_windows(unit, row * step, m),
+        out[k] = (unit[row], sum_sq[row], _row_windows(unit, row * step, m),
                   _row_windows(raw, row * step, m))
     return out
 
@@ -764,7 +764,7 @@ class _Rows:
             self.sub, self.raw = _windows(a_unit, c.m), _windows(a, c.m)
         else:  # made with the other dimensions' (`_units`); `a` itself stays the series (its
             # layout steers numpy's sums in `_moments`)
-            a_unit, self.sum_sq, _, self.sub, self.raw = unit
+            a_unit, self.sum_sq, self.sub, self.raw = unit
         self.series, self.unit = a, a_unit
         self._m, self._mean, self._std = c.m, mean, std
         self._moments = None
