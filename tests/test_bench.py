@@ -16,3 +16,57 @@ def test_the_old_paths_run_the_learner_to_the_same_kind_of_result():
         assert stats["cmd_calls"] > 0 and run["kernel_calls"] > 0
         assert len(run["learner"].long_term) >= 1
         assert run["cpu"] > 0 and run["match"] > 0 and run["cmd"] > 0
+
+
+# ---------------------------------------------------------------- the recognition anatomy
+def _active(name, d1, d2=None, d4=None, n=3):
+    from bench.bench_recognition_anatomy import Active
+
+    return Active(name, (d1, d2, d4), n)
+
+
+def test_each_wrong_step_gets_the_cause_that_decided_it():
+    from bench.bench_recognition_anatomy import cause
+
+    labels = {"a": "wall", "b": "corner", "c": "cube"}
+    tie = 1e-3
+    wall, corner = _active("a", 0.2, 0.3, 0.4), _active("b", 0.1, 0.2, 0.3)
+    assert cause("corner", "b", [wall, corner], labels, tie) == "right"
+    assert cause("cylinder", "b", [wall, corner], labels, tie) == "type not learned"
+    assert cause("cube", "b", [wall, corner], labels, tie) == "right type idle"
+    assert cause("wall", "b", [wall, corner], labels, tie) == "nearer over 1 s"
+    # tied over 1 s, the lookback chose the wrong one over 2 s, or only over 4 s
+    assert cause("wall", "b", [_active("a", 0.1, 0.3, 0.4), corner], labels, tie) == (
+        "lost over 2 s")
+    assert cause("wall", "b", [_active("a", 0.1, 0.2, 0.4), corner], labels, tie) == (
+        "lost over 4 s")
+    assert cause("wall", "b", [_active("a", 0.1, 0.2, 0.3), corner], labels, tie) == (
+        "tied to the end")
+    # a lookback length some behavior cannot give yet is skipped, as recognise skips it
+    assert cause("wall", "b", [_active("a", 0.1, None, 0.4), corner], labels, tie) == (
+        "lost over 4 s")
+    # the best concept of the right type is the one compared
+    assert cause("wall", "b", [_active("x", 0.5), _active("a", 0.1, 0.2, 0.3), corner],
+                 {**labels, "x": "wall"}, tie) == "tied to the end"
+
+
+def test_the_anatomy_counts_the_protocols_own_recognition():
+    """On a short protocol, the anatomy's steps and right steps are RecognitionLog's."""
+    from app import experiment
+    from app.experiment import ExperimentConfig
+    from bench.bench_recognition_anatomy import CAUSES, anatomy
+    from smcl import LearnerConfig
+
+    cfg = ExperimentConfig(sessions=2, learn_every=2, minutes=4, workers=1, seed=1,
+                           learner=LearnerConfig(l_min=60))
+    got = anatomy(cfg, offsets=(1,), workers=1)
+    assert set(got["causes"]) <= set(CAUSES)
+    assert got["steps"] == sum(got["causes"].values()) > 0
+    assert got["mixed_right"] <= got["mixed"] and got["mixed_right"] <= got["mixed_could"]
+    (learned,) = experiment._learn_chain(cfg, cfg.learning_sessions)
+    labels = {f"concept-{s.id}": s.label for s in learned.scores}
+    assert got["labels"][1] == labels
+    categories = {f"concept-{s.id}": s.category for s in learned.scores}
+    tally = experiment._evaluate((cfg, 2, learned.concepts, labels, categories))["tally"]
+    assert got["steps"] == tally.samples
+    assert got["causes"]["right"] == tally.correct
