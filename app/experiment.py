@@ -94,6 +94,9 @@ class ExperimentConfig:
         (``smcl.subsumption``; ours, aimed at the paper's open problem). False (default, the
         paper's): every long-term concept acts as a behavior. Measured in docs/experiment.md:
         the fold lowers how often a partial beats its full concept, and accuracy with it.
+    part_ratio : float or None
+        With `merge_partials`: a concept is folded into a longer one only if it is at most this
+        share of its length (`smcl.subsumption.find_subsumed`); None (default): any shorter one.
     adapt : bool
         Evaluation sessions run a learner too, disabled (``enabled = False``: detection and
         matching, no discovery or promotion), over a copy of the session's concepts, so that
@@ -119,6 +122,7 @@ class ExperimentConfig:
     seed: int = 0
     memory: str = "lifelong"
     merge_partials: bool = False
+    part_ratio: float | None = None
     adapt: bool = False
     corner_steps: int = CORNER_STEPS
     save_dir: str | None = None
@@ -149,6 +153,11 @@ class ExperimentConfig:
             raise ConfigError(f"corner_steps must be an integer >= 0, got {self.corner_steps!r}")
         if self.memory not in MEMORY_MODES:
             raise ConfigError(f"memory must be one of {MEMORY_MODES}, got {self.memory!r}")
+        if self.part_ratio is not None and (
+                isinstance(self.part_ratio, bool) or not isinstance(self.part_ratio, (int, float))
+                or not 0 < self.part_ratio <= 1):
+            raise ConfigError(
+                f"part_ratio must be a number in (0, 1] or None, got {self.part_ratio!r}")
 
     @property
     def learning_minutes(self) -> float:
@@ -343,7 +352,8 @@ def _outcome(cfg: ExperimentConfig, session: int, learner: ConceptLearner, truth
     if cfg.merge_partials:
         lc = cfg.learner
         concepts, merged = merge_subsumed(raw, n_dims=lc.n_dims, level=lc.match_level,
-                                          stretches=lc.match_stretches)
+                                          stretches=lc.match_stretches,
+                                          part_ratio=cfg.part_ratio)
     used = score_concepts(concepts, truth, cfg.corner_steps) if merged else scores
     return Learned(session, concepts, used, raw, scores, merged, summary)
 
@@ -463,7 +473,8 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
         "protocol": {"sessions": cfg.sessions, "learn_every": cfg.learn_every,
                      "minutes": cfg.minutes, "learn_minutes": cfg.learning_minutes,
                      "seed": cfg.seed, "memory": cfg.memory,
-                     "merge_partials": cfg.merge_partials, "adapt": cfg.adapt,
+                     "merge_partials": cfg.merge_partials, "part_ratio": cfg.part_ratio,
+                     "adapt": cfg.adapt,
                      "horizon": cfg.behavior.horizon,
                      "trigger": cfg.behavior.trigger, "track_length": cfg.behavior.track_length,
                      "scale_quantile": cfg.learner.scale_quantile, "model": cfg.behavior.model,
@@ -555,7 +566,9 @@ def format_table(result: dict) -> str:
         + f" (memory: {p['memory']}, trigger: {p['trigger']}, "
         f"track length: {p.get('track_length')}, model: {p.get('model')}, exemplars: "
         f"{p.get('exemplars')} (margin {p.get('exemplar_margin')}), horizon: {p['horizon']}, "
-        f"CMD d_x quantile: {p.get('scale_quantile')}, merge partials: {p['merge_partials']}, "
+        f"CMD d_x quantile: {p.get('scale_quantile')}, merge partials: {p['merge_partials']}"
+        + (f" (part ratio {p['part_ratio']:g})" if p.get("part_ratio") is not None else "")
+        + ", "
         f"adapt: {p.get('adapt', False)}, grow: {p.get('grow', False)}, "
         f"prior: {p.get('prior', 0)}, lookback: {p.get('lookback', [])} (tie {p.get('tie', 0)}, "
         f"then {p.get('tie_break', 'count')}), "
@@ -687,6 +700,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--merge-partials", action="store_true",
                         help="fold concepts that are part of a longer one into it before "
                              "evaluation (smcl.subsumption)")
+    parser.add_argument("--part-ratio", type=float, default=d.part_ratio, metavar="R",
+                        help="with --merge-partials: a concept is folded into a longer one only "
+                             "if at most R times its length (default: any shorter)")
     parser.add_argument("--adapt", action="store_true",
                         help="evaluation sessions run the learner disabled: matches accommodate "
                              "the concepts (and add exemplars); no discovery or promotion")
@@ -721,7 +737,8 @@ def config_from_args(args) -> ExperimentConfig:
     return ExperimentConfig(sessions=args.sessions, learn_every=args.learn_every,
                             minutes=args.minutes, learn_minutes=args.learn_minutes,
                             seed=args.seed, memory=args.memory,
-                            merge_partials=args.merge_partials, adapt=args.adapt,
+                            merge_partials=args.merge_partials, part_ratio=args.part_ratio,
+                            adapt=args.adapt,
                             corner_steps=args.corner_steps, behavior=behavior,
                             save_dir=args.save_dir,
                             learner=LearnerConfig(l_min=args.l_min, scale_quantile=args.quantile,

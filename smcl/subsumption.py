@@ -25,7 +25,8 @@ from smcl.matching import match_pattern
 
 
 def find_subsumed(concepts: Sequence, *, n_dims: int, level: float = 0.05,
-                  stretches: Sequence[float] = (0.0,)) -> dict[int, int]:
+                  stretches: Sequence[float] = (0.0,), part_ratio: float | None = None
+                  ) -> dict[int, int]:
     """Return ``{id of a subsumed concept: id of the concept that holds it}``.
 
     Parameters
@@ -38,6 +39,15 @@ def find_subsumed(concepts: Sequence, *, n_dims: int, level: float = 0.05,
         Significance level of the matching t-test (the learner's ``match_level``).
     stretches : sequence of float
         Time stretches tried by the matcher (the learner's ``match_stretches``).
+    part_ratio : float in (0, 1], optional
+        A concept holds a part only if the part is at most this share of its length; None
+        (default): any shorter concept may be a part. Below 1 it keeps concepts of nearly equal
+        length (duplicates, two readings of one pattern) apart and folds only pieces.
+
+    Raises
+    ------
+    ValueError
+        If `part_ratio` is not a number in (0, 1].
 
     Notes
     -----
@@ -45,12 +55,18 @@ def find_subsumed(concepts: Sequence, *, n_dims: int, level: float = 0.05,
     chain of parts folds into the whole. A concept never holds itself, and two concepts of equal
     length never hold each other.
     """
+    if part_ratio is not None and (isinstance(part_ratio, bool)
+                                   or not isinstance(part_ratio, (int, float))
+                                   or not 0 < part_ratio <= 1):
+        raise ValueError(f"part_ratio must be a number in (0, 1] or None, got {part_ratio!r}")
     out: dict[int, int] = {}
     by_length = sorted(concepts, key=lambda c: (-c.length, -c.n, c.id))
     for part in concepts:
         dims = set(part.dims)
         for whole in by_length:
             if whole.length <= part.length or not dims <= set(whole.dims):
+                continue
+            if part_ratio is not None and part.length > part_ratio * whole.length:
                 continue
             window = np.zeros((whole.length, n_dims))
             window[:, list(whole.dims)] = whole.center
@@ -62,8 +78,11 @@ def find_subsumed(concepts: Sequence, *, n_dims: int, level: float = 0.05,
 
 
 def merge_subsumed(concepts: Sequence, *, n_dims: int, level: float = 0.05,
-                   stretches: Sequence[float] = (0.0,)) -> tuple[list, dict[int, int]]:
+                   stretches: Sequence[float] = (0.0,), part_ratio: float | None = None
+                   ) -> tuple[list, dict[int, int]]:
     """Fold every subsumed concept into the concept that holds it.
+
+    `n_dims`, `level`, `stretches` and `part_ratio` as in `find_subsumed`.
 
     Returns
     -------
@@ -73,7 +92,8 @@ def merge_subsumed(concepts: Sequence, *, n_dims: int, level: float = 0.05,
     merged : dict
         ``{absorbed id: container id}`` (after following chains to the outermost container).
     """
-    holds = find_subsumed(concepts, n_dims=n_dims, level=level, stretches=stretches)
+    holds = find_subsumed(concepts, n_dims=n_dims, level=level, stretches=stretches,
+                          part_ratio=part_ratio)
 
     def outermost(cid: int) -> int:
         while cid in holds:  # terminates: a container is strictly longer than its part

@@ -311,3 +311,31 @@ def test_working_memory_flag_reaches_the_learner_config():
     assert paper.working_memory_size == 10
     with pytest.raises(ConfigError, match="working_memory_size"):
         experiment.config_from_args(parser.parse_args(["--working-memory", "0"]))
+
+
+def test_part_ratio_flag_reaches_the_fold_and_is_validated(learned, monkeypatch):
+    import argparse
+
+    parser = argparse.ArgumentParser()
+    experiment.add_arguments(parser)
+    assert experiment.config_from_args(parser.parse_args([])).part_ratio is None
+    cfg = experiment.config_from_args(parser.parse_args(["--merge-partials", "--part-ratio",
+                                                         "0.7"]))
+    assert cfg.merge_partials and cfg.part_ratio == 0.7
+    for bad in (0, 1.2, True):
+        with pytest.raises(ConfigError, match="part_ratio"):
+            ExperimentConfig(part_ratio=bad)
+    # the protocol hands the ratio to the fold
+    seen = {}
+
+    def fold(concepts, **kwargs):
+        seen.update(kwargs)
+        return list(concepts), {}
+
+    monkeypatch.setattr(experiment, "merge_subsumed", fold)
+    learner, truth, summary, scores = learned
+    from dataclasses import replace
+
+    experiment._outcome(replace(CFG, merge_partials=True, part_ratio=0.7), 1, learner, truth,
+                        summary, scores)
+    assert seen["part_ratio"] == 0.7

@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from smcl.concept import Concept
 from smcl.subsumption import find_subsumed, merge_subsumed
@@ -46,3 +47,18 @@ def test_a_part_that_does_not_fit_within_its_own_mu_is_kept():
     noisy = whole_c[100:220] + rng.normal(0, 0.3, (120, 1))
     part = concept(2, noisy, (0,), mu=1e-4)  # claims to be far tighter than it fits
     assert find_subsumed([concept(1, whole_c, (0,)), part], n_dims=1) == {}
+
+
+def test_a_part_ratio_folds_pieces_and_keeps_near_equals_apart():
+    big = series(400, 2, dims=1)
+    whole = concept(1, big, (3,))
+    near_equal = concept(2, big[20:380].copy(), (3,), mu=1e-3)  # 0.9 of the whole
+    piece = concept(3, big[100:220].copy(), (3,), mu=1e-3)       # 0.3 of it
+    everything = [whole, near_equal, piece]
+    assert find_subsumed(everything, n_dims=5) == {2: 1, 3: 1}
+    assert find_subsumed(everything, n_dims=5, part_ratio=0.7) == {3: 1}
+    kept, merged = merge_subsumed(everything, n_dims=5, part_ratio=0.7)
+    assert merged == {3: 1} and [c.id for c in kept] == [1, 2]
+    for bad in (0, 1.5, -0.2, True, "0.7"):
+        with pytest.raises(ValueError, match="part_ratio"):
+            find_subsumed(everything, n_dims=5, part_ratio=bad)
