@@ -218,6 +218,12 @@ class RecognitionLog:
         The session's concept behaviors; the one recognising is chosen by
         `smcl.concept_behavior.recognise` (the most active one when their ``prior`` is 0 and
         their ``lookback`` is ``()``).
+
+    Attributes
+    ----------
+    last : tuple or None
+        ``(nearest thing's type, recognising behavior)`` of the latest step if it was scored,
+        else None (for observers that look closer at the scored steps).
     """
 
     def __init__(self, labels: dict[str, str], categories: dict[str, str], floor: float,
@@ -227,6 +233,7 @@ class RecognitionLog:
         self.tally = Recognition()
         self.partial_over_full = 0   # steps where a partial won while its basic was active
         self.contested = 0           # steps where a partial and its basic were both active
+        self.last = None             # (nearest type, recognising behavior) of a scored step
 
     def on_reset(self, session) -> None:  # noqa: D102
         pass
@@ -235,12 +242,14 @@ class RecognitionLog:
         pass
 
     def on_step(self, session, record, events) -> None:  # noqa: D102
+        self.last = None
         truth = record.info["nearest_type"]
         if truth == "none":
             return
         winner = recognise(self.behaviors, self.floor)
         if winner is None:
             return
+        self.last = (truth, winner)
         label = self.labels[winner.name]
         self.tally.add(truth, label)
         active = [b.name for b in self.behaviors if b.activation > self.floor]

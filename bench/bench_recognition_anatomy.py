@@ -36,9 +36,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.behaviors import Avoid, Wander
-from app.experiment import ExperimentConfig, _learn_chain, session_seed
+from app.experiment import ExperimentConfig, RecognitionLog, _learn_chain, session_seed
 from app.session import Session
-from smcl.concept_behavior import ConceptBehavior, recognise
+from smcl.concept_behavior import ConceptBehavior
 
 CAUSES = ("right", "type not learned", "right type idle", "nearer over 1 s", "lost over 2 s",
           "lost over 4 s", "tied to the end")
@@ -77,26 +77,18 @@ def cause(truth: str, winner: str, active: list[Active], labels: dict[str, str],
     return "tied to the end"
 
 
-class StepLog:
-    """Observer: at each in-range step with a concept active, the recogniser and the actives."""
+class StepLog(RecognitionLog):
+    """`RecognitionLog` that also keeps, at each step it scores, the recogniser and the actives."""
 
-    def __init__(self, behaviors, floor: float) -> None:
-        self.behaviors, self.floor = behaviors, floor
+    def __init__(self, labels: dict[str, str], floor: float, behaviors) -> None:
+        super().__init__(labels, {}, floor, behaviors)
         self.rows: list[tuple[str, str, list[Active]]] = []
 
-    def on_reset(self, session) -> None:  # noqa: D102
-        pass
-
-    def on_close(self, session) -> None:  # noqa: D102
-        pass
-
     def on_step(self, session, record, events) -> None:  # noqa: D102
-        truth = record.info["nearest_type"]
-        if truth == "none":
+        super().on_step(session, record, events)
+        if self.last is None:
             return
-        winner = recognise(self.behaviors, self.floor)
-        if winner is None:
-            return
+        truth, winner = self.last
         active = []
         for b in self.behaviors:
             if b.activation > self.floor:
@@ -107,11 +99,11 @@ class StepLog:
 
 
 def _evaluate(args):
-    cfg, session, concepts = args
+    cfg, session, concepts, labels = args
     behaviors = [ConceptBehavior(c, cfg.learner.n_sensors, cfg.learner.n_motors, cfg.behavior)
                  for c in concepts]
     wander = Wander()
-    log = StepLog(behaviors, wander.activation)
+    log = StepLog(labels, wander.activation, behaviors)
     with Session(cfg.world, seed=session_seed(cfg.seed, session),
                  behaviors=[Avoid(), wander, *behaviors], observers=[log]) as s:
         s.run(minutes=cfg.minutes)
@@ -130,7 +122,8 @@ def anatomy(cfg: ExperimentConfig, offsets=(2, 6), workers: int = 2) -> dict:
     blocks, jobs = {}, []
     for outcome in _learn_chain(cfg, cfg.learning_sessions):
         blocks[outcome.session] = {f"concept-{s.id}": s.label for s in outcome.scores}
-        jobs += [(cfg, outcome.session + k, outcome.concepts) for k in offsets
+        jobs += [(cfg, outcome.session + k, outcome.concepts, blocks[outcome.session])
+                 for k in offsets
                  if outcome.session + k <= min(outcome.session + cfg.learn_every - 1,
                                                cfg.sessions)]
     if workers > 1:
