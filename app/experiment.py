@@ -489,6 +489,7 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
                      "scale_quantile": cfg.learner.scale_quantile, "model": cfg.behavior.model,
                      "prior": cfg.behavior.prior, "lookback": list(cfg.behavior.lookback),
                      "tie": cfg.behavior.tie, "tie_break": cfg.behavior.tie_break,
+                     "velocity": cfg.behavior.velocity,
                      "exemplars": cfg.learner.exemplars,
                      "working_memory": cfg.learner.working_memory_size,
                      "exemplar_margin": cfg.learner.exemplar_margin, "grow": cfg.learner.grow,
@@ -580,7 +581,7 @@ def format_table(result: dict) -> str:
         + ", "
         f"adapt: {p.get('adapt', False)}, grow: {p.get('grow', False)}, "
         f"prior: {p.get('prior', 0)}, lookback: {p.get('lookback', [])} (tie {p.get('tie', 0)}, "
-        f"then {p.get('tie_break', 'count')}), "
+        f"then {p.get('tie_break', 'count')}), velocity: {p.get('velocity', 0)}, "
         f"working memory: {p.get('working_memory', 10)}, "
         f"corner steps: {p.get('corner_steps', 0)}, seed {p['seed']})",
         "",
@@ -683,6 +684,9 @@ def add_arguments(parser) -> None:
                         help="recognition among concepts still tied after the lookback: the one "
                              "met most often (count) or the one whose exemplars hold most "
                              "stretches like the last second (share)")
+    parser.add_argument("--velocity", type=float, default=d.behavior.velocity, metavar="W",
+                        help="tracking on exemplars compares each sample's change as well as "
+                             "its readings, weighted W (0 = readings alone)")
     parser.add_argument("--exemplars", type=int, default=d.learner.exemplars,
                         help="instances a concept keeps as exemplars (0 = none, the paper's)")
     parser.add_argument("--exemplar-margin", type=int, default=d.learner.exemplar_margin,
@@ -742,7 +746,7 @@ def config_from_args(args) -> ExperimentConfig:
     behavior = ConceptBehaviorConfig(trigger=args.trigger, horizon=args.horizon or None,
                                      track_length=args.track_length, model=args.model,
                                      prior=args.prior, lookback=args.lookback, tie=args.tie,
-                                     tie_break=args.tie_break)
+                                     tie_break=args.tie_break, velocity=args.velocity)
     return ExperimentConfig(sessions=args.sessions, learn_every=args.learn_every,
                             minutes=args.minutes, learn_minutes=args.learn_minutes,
                             seed=args.seed, memory=args.memory,

@@ -136,6 +136,14 @@ class ConceptBehaviorConfig:
         state (a corner concept holds wall following before and after its turn) then gives
         that state to the concept that lives in it (the wall concept). Measured:
         docs/experiment.md.
+    velocity : float
+        ``w`` (ours): with ``model="exemplars"``, each sample of a stretch is compared on its
+        sensors and on their change since the sample before, weighted by ``w`` (a reading
+        ``x_t`` becomes ``[x_t, w (x_t - x_(t-1))]`` on both sides, the change within its
+        exemplar for a stored sample, 0 at an exemplar's first sample and at a behavior's first
+        reading). 0 (default): the readings alone. How a surface comes and goes, not only where
+        it is, is what tells a cube's corner from a cylinder's arc; measured in
+        docs/experiment.md.
     horizon : int or None
         None (the paper): ``d`` is the distance summed since the replay started over the steps
         executed since. An integer H (ours): ``d`` is an exponentially weighted mean with a time
@@ -160,6 +168,7 @@ class ConceptBehaviorConfig:
     lookback: tuple[int, ...] = (2, 4)
     tie: float = 1e-3
     tie_break: str = "count"
+    velocity: float = 0.0
 
     def __post_init__(self) -> None:
         """Reject settings that cannot work."""
@@ -184,7 +193,10 @@ class ConceptBehaviorConfig:
         object.__setattr__(self, "lookback", tuple(int(m) for m in lookback))
         if isinstance(self.tie, bool) or isinstance(self.prior, bool):
             raise ConfigError(f"tie and prior must be numbers, got {self.tie!r}, {self.prior!r}")
-        for name in ("start_tolerance", "silence_level", "abort_distance", "prior", "tie"):
+        if isinstance(self.velocity, bool) or not isinstance(self.velocity, (int, float)):
+            raise ConfigError(f"velocity must be a number, got {self.velocity!r}")
+        for name in ("start_tolerance", "silence_level", "abort_distance", "prior", "tie",
+                     "velocity"):
             value = getattr(self, name)
             if not np.isfinite(value) or value < 0:
                 raise ConfigError(f"{name} must be a finite number >= 0, got {value!r}")
@@ -341,6 +353,7 @@ class ConceptBehavior(Behavior):
         keep = self.config.track_length if self.config.trigger == "track" else self._k + 1
         if self._bank is not None:  # enough readings for a rebuilt bank to look back as far
             keep *= max(self.config.lookback, default=1)
+            keep += self.config.velocity > 0  # and the reading before, for the first's change
         self._history: deque[np.ndarray] = deque(maxlen=keep)
         self.replay_step: int | None = None
         self._executing: int | None = None  # replay position of this step, for executed()
@@ -435,7 +448,8 @@ class ConceptBehavior(Behavior):
         exemplars = getattr(self.concept, "exemplars", None) or ()
         self._bank = _ExemplarBank.of(exemplars, self.n_sensors, self.n_motors,
                                       self.config.track_length,
-                                      lookback=max(self.config.lookback, default=1))
+                                      lookback=max(self.config.lookback, default=1),
+                                      velocity=self.config.velocity)
         self._newest = exemplars[-1] if exemplars else None
 
     def _refresh_bank(self) -> None:
@@ -555,8 +569,11 @@ class _ExemplarBank:
 
         D_t[o] = D_(t-1)[o-1] + P_t[o+k-1] - P_(t-k)[o-1],
 
-    so a step costs a few passes over ``E`` instead of ``k`` times as many. Stretches that cross
-    from one exemplar into the next, or have no sample after them to replay, are never chosen.
+    so a step costs a few passes over ``E`` instead of ``k`` times as many. With a `velocity`
+    weight ``w > 0`` every sample is ``[x, w Δx]``, its sensors and their change since the
+    sample before (within its exemplar for ``E``, since the last `push` for a reading).
+    Stretches that cross from one exemplar into the next, or have no sample after them to
+    replay, are never chosen.
     ``D`` is recomputed from the kept ``P`` every `REFRESH` steps so rounding cannot drift.
 
     Attributes
@@ -572,9 +589,11 @@ class _ExemplarBank:
 
     REFRESH = 1000
 
-    def __init__(self, series, motors, valid, position, k, lookback: int = 1):
+    def __init__(self, series, motors, valid, position, k, lookback: int = 1,
+                 velocity: float = 0.0):
         self.k = k
         self.lookback = lookback
+        self.velocity = float(velocity)
         self._e = series
         self._e2 = np.einsum("ij,ij->i", series, series)
         self._n = series.shape[0] - k + 1
@@ -588,18 +607,20 @@ class _ExemplarBank:
         self.reset()
 
     @classmethod
-    def of(cls, exemplars, n_sensors: int, n_motors: int, k: int, lookback: int = 1
-           ) -> _ExemplarBank | None:
+    def of(cls, exemplars, n_sensors: int, n_motors: int, k: int, lookback: int = 1,
+           velocity: float = 0.0) -> _ExemplarBank | None:
         """Build the bank of `exemplars` ((L_i, n_sensors + n_motors) arrays); None if none fits.
 
-        `lookback`: the longest stretch, in multiples of ``k``, that `nearest_over` is asked for.
+        `lookback`: the longest stretch, in multiples of ``k``, that `nearest_over` is asked for;
+        `velocity`: the weight of each sample's change (`ConceptBehaviorConfig.velocity`).
         """
         usable = [np.asarray(e, dtype=float) for e in exemplars]
         usable = [e for e in usable if e.ndim == 2 and e.shape[1] == n_sensors + n_motors
                   and e.shape[0] > k]
         if not usable:
             return None
-        series = np.ascontiguousarray(np.concatenate([e[:, :n_sensors] for e in usable]))
+        series = np.ascontiguousarray(np.concatenate(
+            [_with_velocity(e[:, :n_sensors], velocity) for e in usable]))
         motors = np.concatenate([e[:, n_sensors:] for e in usable])
         valid = np.zeros(series.shape[0] - k + 1, dtype=bool)
         position = np.zeros(series.shape[0] - k + 1, dtype=np.intp)
@@ -609,7 +630,7 @@ class _ExemplarBank:
             valid[begin + starts] = True
             position[begin + starts] = starts + k
             begin += e.shape[0]
-        return cls(series, motors, valid, position, k, lookback)
+        return cls(series, motors, valid, position, k, lookback, velocity)
 
     def reset(self) -> None:
         """Forget the readings seen so far."""
@@ -621,9 +642,15 @@ class _ExemplarBank:
         self._t = 0
         self._d: np.ndarray | None = None
         self._since_refresh = 0
+        self._last: np.ndarray | None = None  # the previous reading, for its change
 
     def push(self, x: np.ndarray) -> None:
         """Take one step's sensor readings ``x`` (n_sensors,)."""
+        if self.velocity > 0:
+            x = np.asarray(x, dtype=float)
+            change = np.zeros_like(x) if self._last is None else x - self._last
+            self._last = x
+            x = np.concatenate([x, self.velocity * change])
         p = self._e2 - 2.0 * (self._e @ x) + float(x @ x)
         self._p.append(p)
         k, n = self.k, self._n
@@ -718,3 +745,15 @@ class _ExemplarBank:
         self._sums = (self._t, m, total)
         best = float(total.min())
         return max(best, 0.0) / (m * k) if np.isfinite(best) else None
+
+
+def _with_velocity(sensors: np.ndarray, velocity: float) -> np.ndarray:
+    """Return ``sensors`` (L, n), or with ``velocity > 0`` ``[sensors, velocity Δsensors]``.
+
+    ``Δ`` is the change since the sample before, 0 at the first.
+    """
+    if velocity <= 0:
+        return sensors
+    change = np.zeros_like(sensors)
+    change[1:] = np.diff(sensors, axis=0)
+    return np.concatenate([sensors, velocity * change], axis=1)

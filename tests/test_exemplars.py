@@ -307,3 +307,42 @@ def test_the_share_tie_break_gives_a_state_to_the_concept_that_lives_in_it():
     assert winners == {"count": 2, "share": 1}
     with pytest.raises(ConfigError, match="tie_break"):
         ConceptBehaviorConfig(tie_break="vote")
+
+
+def test_with_velocity_the_bank_compares_readings_and_their_change_as_brute_force_does():
+    rng = np.random.default_rng(11)
+    exemplars = [rng.random((35 + 9 * i, N_S + N_M)) for i in range(3)]
+    k, w = 6, 3.0
+    bank = _ExemplarBank.of(exemplars, N_S, N_M, k, lookback=2, velocity=w)
+    bank.REFRESH = 19
+
+    def features(a, first_change=None):
+        change = np.zeros_like(a)
+        change[1:] = np.diff(a, axis=0)
+        if first_change is not None:
+            change[0] = first_change
+        return np.concatenate([a, w * change], axis=1)
+
+    readings = rng.random((90, N_S))
+    readings[30:50] = exemplars[2][10:30, :N_S]
+    for t, x in enumerate(readings):
+        bank.push(x)
+        if t < 2 * k:
+            continue
+        for m in (1, 2):
+            recent = features(readings[:t + 1])[-m * k:]  # the first reading's change is 0
+            best = min(np.sum((recent - features(e[:, :N_S])[o:o + m * k]) ** 2) / (m * k)
+                        for e in exemplars for o in range(e.shape[0] - m * k))
+            got = bank.nearest()[1] if m == 1 else bank.nearest_over(2)
+            assert got == pytest.approx(best, rel=1e-9, abs=1e-12)
+        if t == 49:  # inside the copied stretch, its changes are the exemplar's too
+            assert bank.nearest_over(2) < 1e-12
+    # the change matters: a constant offset costs nothing in it, a jump does
+    flat = _ExemplarBank.of([np.zeros((40, N_S + N_M))], N_S, N_M, k, velocity=w)
+    plain = _ExemplarBank.of([np.zeros((40, N_S + N_M))], N_S, N_M, k)
+    for bank_ in (flat, plain):
+        for x in [np.full(N_S, 0.1)] * k + [np.full(N_S, 0.5)]:
+            bank_.push(x)
+    assert flat.nearest()[1] > plain.nearest()[1]
+    with pytest.raises(ConfigError, match="velocity"):
+        ConceptBehaviorConfig(velocity=-1.0)

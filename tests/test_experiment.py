@@ -83,7 +83,9 @@ def test_short_protocol_learns_labelled_concepts_and_scores_recognition(learned,
     assert result["sim_seconds"] == pytest.approx(2 * 4 * 60)
     path = tmp_path / "out.json"
     experiment.write_json(result, path)
-    assert json.loads(path.read_text())["protocol"]["sessions"] == 2
+    protocol = json.loads(path.read_text())["protocol"]
+    assert protocol["sessions"] == 2 and protocol["velocity"] == CFG.behavior.velocity
+    assert protocol["part_ratio"] is None
     assert "recognition accuracy" in experiment.format_table(result)
     # what the session met, from its ground truth: its interactions per type
     met = interactions(learned[1].kinds, learned[1].things, learned[1].in_range,
@@ -339,3 +341,15 @@ def test_part_ratio_flag_reaches_the_fold_and_is_validated(learned, monkeypatch)
     experiment._outcome(replace(CFG, merge_partials=True, part_ratio=0.7), 1, learner, truth,
                         summary, scores)
     assert seen["part_ratio"] == 0.7
+
+
+def test_velocity_flag_reaches_the_behaviors_config():
+    import argparse
+
+    parser = argparse.ArgumentParser()
+    experiment.add_arguments(parser)
+    assert experiment.config_from_args(parser.parse_args([])).behavior.velocity == 0.0
+    cfg = experiment.config_from_args(parser.parse_args(["--velocity", "3"]))
+    assert cfg.behavior.velocity == 3.0
+    with pytest.raises(ConfigError, match="velocity"):
+        experiment.config_from_args(parser.parse_args(["--velocity", "-1"]))
