@@ -8,7 +8,8 @@ with the nearest stretch (activation falls with distance), so these votes are wh
 concept behaviors recognise with ``--prior 0 --lookback none``, without the arbiter (the
 default compares near-ties again over the last 2 s and 4 s, then weighs a prior by count).
 
-Part 1, the ceiling: references cut from one session *by ground truth* (every window; all its
+Part 1, the ceiling: references cut from one session *by ground truth* (every window, also
+with each sample's change weighted as ``--velocity`` weighs it; all its
 encounters; two encounters per type). Part 2, what learned concepts keep: the long-term memories
 of learning sessions (run as ``smcl experiment`` runs them), each concept's stretches taken from
 its center on its own dimensions (the paper's concept) or from its instances in the recorded
@@ -32,11 +33,13 @@ from numpy.lib.stride_tricks import sliding_window_view
 from app.experiment import ExperimentConfig, _learn
 from bench.bench_recognition import _Stream, print_row
 from bench.bench_recognition_learned import evaluation_stream
+from smcl.concept_behavior import _with_velocity
 
 K = 20  # 1 s at 20 Hz, the default track_length
 N_SENSORS = 8
 SILENCE = 0.02
 MARGINS = (0, 25, 50, 100)
+VELOCITIES = (1.0, 3.0, 5.0)  # weights of each sample's change, part 1
 
 
 def stretches(a: np.ndarray) -> np.ndarray:
@@ -44,11 +47,15 @@ def stretches(a: np.ndarray) -> np.ndarray:
     return sliding_window_view(a, (K, a.shape[1]))[:, 0].reshape(-1, K * a.shape[1])
 
 
-def test_steps(X, kinds):
-    """Stretches of a test stream's sensors ending at in-range, non-silent steps, with truth."""
+def test_steps(X, kinds, velocity: float = 0.0):
+    """Stretches of a test stream's sensors ending at in-range, non-silent steps, with truth.
+
+    With `velocity` > 0 each sample also holds its change since the one before, weighted
+    (`smcl.concept_behavior.ConceptBehaviorConfig.velocity`).
+    """
     truth = kinds[K - 1:]
     keep = (truth != "none") & np.any(X[K - 1:, :N_SENSORS] > SILENCE, axis=1)
-    return stretches(X[:, :N_SENSORS])[keep], truth[keep]
+    return stretches(_with_velocity(X[:, :N_SENSORS], velocity))[keep], truth[keep]
 
 
 def nearest(W, refs) -> np.ndarray:
@@ -121,7 +128,8 @@ def main() -> None:
     seeds = [int(s) for s in os.environ.get("SMCL_BENCH_SEEDS", "0,1,2").split(",")]
     evals = [int(s) for s in os.environ.get("SMCL_BENCH_EVAL", "0,1,2").split(",")]
     t0 = time.perf_counter()
-    tests = [test_steps(*evaluation_stream(s)) for s in evals]
+    streams = [evaluation_stream(s) for s in evals]
+    tests = [test_steps(*stream) for stream in streams]
     print(f"test streams: world seeds {evals}, 10 simulated minutes of Avoid + Wander each, "
           f"{sum(len(t) for _, t in tests)} in-range non-silent steps; last {K} samples, "
           f"{N_SENSORS} sensors")
@@ -140,6 +148,11 @@ def main() -> None:
                 chosen.append((stretches(X5[a:b, :N_SENSORS]), kind))
         rows[f"{sum(count.values())} encounters ({'2 per type' if per == 2 else 'all'})"] = \
             vote(tests, chosen)
+    for w in VELOCITIES:
+        Wv, tv = test_steps(X5, k5, w)
+        rows[f"every window, change weighted {w:g}"] = vote(
+            [test_steps(*stream, w) for stream in streams],
+            [(Wv[tv == kind], kind) for kind in sorted(set(tv))])
     base = rows["every window of the session"]
     for name, acc in rows.items():
         print(f"  {name:<40} {100 * acc:5.1f}%   vs every window {acc / base:5.2f}x")
