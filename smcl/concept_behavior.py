@@ -141,9 +141,10 @@ class ConceptBehaviorConfig:
         sensors and on their change since the sample before, weighted by ``w`` (a reading
         ``x_t`` becomes ``[x_t, w (x_t - x_(t-1))]`` on both sides, the change within its
         exemplar for a stored sample, 0 at an exemplar's first sample and at a behavior's first
-        reading). 0 (default): the readings alone. How a surface comes and goes, not only where
-        it is, is what tells a cube's corner from a cylinder's arc; measured in
-        docs/experiment.md.
+        reading). 0 (default): the readings alone. Meant to tell a cube's corner from a
+        cylinder's arc by how a surface comes and goes, not only where it is: measured, it
+        raises the ground-truth ceiling by a point and leaves the protocol where it was
+        (docs/experiment.md).
     horizon : int or None
         None (the paper): ``d`` is the distance summed since the replay started over the steps
         executed since. An integer H (ours): ``d`` is an exponentially weighted mean with a time
@@ -647,7 +648,7 @@ class _ExemplarBank:
     def push(self, x: np.ndarray) -> None:
         """Take one step's sensor readings ``x`` (n_sensors,)."""
         if self.velocity > 0:
-            x = np.asarray(x, dtype=float)
+            x = np.array(x, dtype=float)  # a copy: the caller may reuse its array
             change = np.zeros_like(x) if self._last is None else x - self._last
             self._last = x
             x = np.concatenate([x, self.velocity * change])
