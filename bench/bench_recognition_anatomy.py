@@ -22,7 +22,7 @@ label), and the paper's rule (the most active one) on the same steps, as the bas
 uses the ground truth, for evaluation only; the learner never sees it.
 
 ``python -m bench recognition_anatomy``; ``SMCL_BENCH_SEEDS=0,1,2,3,4`` picks the experiment
-seeds (default 0,1; about 3.5 minutes a seed on 2 cores).
+seeds (default 0,1; about 1.5 minutes a seed on an otherwise idle 2-core machine).
 """
 
 from __future__ import annotations
