@@ -129,13 +129,15 @@ class ConceptBehaviorConfig:
         little more than the sensors' noise; 1e-9 (exact ties only) and 1e-2 measured worse.
     tie_break : {"count", "share"}
         How `recognise` decides among the behaviors still tied after the `lookback`.
-        ``"count"`` (the reading before): the least ``d - λ ln n``, the concept met most often.
-        ``"share"`` (ours): the concept for which what the robot senses is most typical, the
-        largest share of its exemplars' 1-s stretches within `tie` of the least distance
-        (`ConceptBehavior.share_within`), then the count. A concept that only passes through a
-        state (a corner concept holds wall following before and after its turn) then gives
-        that state to the concept that lives in it (the wall concept). Measured:
-        docs/experiment.md.
+        ``"share"`` (ours, default): the concept for which what the robot senses is most
+        typical, the largest share of its exemplars' 1-s stretches within `tie` of the least
+        distance (`ConceptBehavior.share_within`), then the count. A concept that only passes
+        through a state (a corner concept holds wall following before and after its turn) then
+        gives that state to the concept that lives in it (the wall concept). ``"count"`` (the
+        default before): the least ``d - λ ln n``, the concept met most often. Measured over
+        experiment seeds 0-7 (docs/experiment.md): 82.4 % against 81.3 %, 80.4 % against 78.8 %
+        on seeds 5-7, which chose nothing; a partial concept wins more of the ties with its
+        full one.
     velocity : float
         ``w`` (ours): with ``model="exemplars"``, each sample of a stretch is compared on its
         sensors and on their change since the sample before, weighted by ``w`` (a reading
@@ -168,7 +170,7 @@ class ConceptBehaviorConfig:
     prior: float = 1e-5
     lookback: tuple[int, ...] = (2, 4)
     tie: float = 1e-3
-    tie_break: str = "count"
+    tie_break: str = "share"
     velocity: float = 0.0
 
     def __post_init__(self) -> None:

@@ -119,11 +119,14 @@ def test_recognise_weighs_the_prior_against_the_distance():
 
 
 def test_recognise_looks_back_on_near_ties_only():
-    """Within `tie` over the last second the 2 s distance decides, then 4 s, then the prior."""
+    """Within `tie` over the last second the 2 s distance decides, then 4 s, then the prior.
+
+    With ``tie_break="count"`` (the default before): the prior alone after the lookback.
+    """
     def stub(cid, d, n, over=None, tie=1e-3):
         over = over or {}
         return SimpleNamespace(activation=activation_of(d), concept=SimpleNamespace(id=cid, n=n),
-                               config=ConceptBehaviorConfig(tie=tie),
+                               config=ConceptBehaviorConfig(tie=tie, tie_break="count"),
                                distance_over=lambda m: over.get(m))
 
     # tied at 1 s (the common one a little nearer, so the prior alone would take it); the rare
@@ -280,4 +283,4 @@ def test_recognise_by_share_among_the_still_tied_then_by_count():
     with pytest.raises(ConfigError, match="tie_break"):
         recognise([stub(1, 0.0, 1, 0.5), SimpleNamespace(
             activation=0.5, concept=SimpleNamespace(id=3, n=1),
-            config=ConceptBehaviorConfig())], floor=0.1)
+            config=ConceptBehaviorConfig(tie_break="count"))], floor=0.1)
