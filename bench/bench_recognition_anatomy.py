@@ -14,7 +14,7 @@ sessions), and a wrong step gets one cause (`cause`):
   second of sensors is nearer (by more than the tie tolerance) than any of theirs;
 - ``lost over 2 s`` / ``lost over 4 s``: tied over the last second, and the lookback found the
   recogniser nearer over the longer stretch;
-- ``tied to the end``: tied through the lookback; the prior (instance count) chose.
+- ``tied to the end``: tied through the lookback; the tie-break (share, then count) chose.
 
 Beside it, the steps whose last second ties concepts of different labels (``mixed ties``): how
 many, how many the rule gets right, and how many it could (some tied concept has the right
