@@ -682,8 +682,8 @@ def add_arguments(parser) -> None:
                         help="distances within this of the least count as tied in recognition")
     parser.add_argument("--tie-break", choices=TIE_BREAKS, default=d.behavior.tie_break,
                         help="recognition among concepts still tied after the lookback: the one "
-                             "met most often (count) or the one whose exemplars hold most "
-                             "stretches like the last second (share)")
+                             "whose exemplars hold most stretches like the last second (share, "
+                             "default), or the one met most often (count, the rule before)")
     parser.add_argument("--velocity", type=float, default=d.behavior.velocity, metavar="W",
                         help="tracking on exemplars compares each sample's change as well as "
                              "its readings, weighted W (0 = readings alone)")

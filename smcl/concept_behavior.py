@@ -601,6 +601,7 @@ class _ExemplarBank:
         self._e2 = np.einsum("ij,ij->i", series, series)
         self._n = series.shape[0] - k + 1
         self._invalid = ~valid
+        self._valid = np.flatnonzero(valid)  # `share` runs at every tied step: index once
         self.position = position
         # for each valid stretch start o: where its exemplar begins in the series (a stretch of
         # m * k samples ending where o's does starts at o - (m - 1) k, which must not lie before)
@@ -696,12 +697,9 @@ class _ExemplarBank:
 
         0 before ``k`` readings.
         """
-        if self._d is None:
+        if self._d is None or not self._valid.size:
             return 0.0
-        valid = ~self._invalid
-        if not valid.any():
-            return 0.0
-        return float(np.mean(self._d[valid] / self.k <= level))
+        return float(np.mean(self._d[self._valid] / self.k <= level))
 
     def _closed(self, m: int) -> np.ndarray:
         """Return the starts ``o`` of stretches that cannot grow back to ``m k`` in their exemplar.
