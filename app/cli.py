@@ -19,6 +19,7 @@ import math
 import os
 import signal
 import sys
+import tempfile
 import time
 from collections import Counter
 from collections.abc import Iterator
@@ -301,7 +302,11 @@ def _open_sink(args: argparse.Namespace, blueprint: Any) -> tuple[Any, Any, str]
         setup.serve, setup.connect, setup.url = False, True, viewer.grpc_url
         where = f"web viewer: {viewer.url}"
     elif args.connect:
-        where = f"viewer at {args.url or 'the default address'}"
+        url = args.url or DEFAULT_VIEWER_URL
+        if not _listening(url):
+            raise RunError(f"--connect: no viewer is listening at {url}; start one (rerun), "
+                           "or use --serve for a web viewer or --save FILE.rrd")
+        where = f"viewer at {url}"
     elif args.stdout:
         # Everything else that writes to fd 1 (our messages, pybullet's C code) would corrupt
         # the stream: the recording gets a duplicate of fd 1, and fd 1 becomes stderr.
@@ -322,6 +327,28 @@ def _open_sink(args: argparse.Namespace, blueprint: Any) -> tuple[Any, Any, str]
     if not args.stdout:
         args.save = setup.save
     return rec, viewer, where
+
+
+DEFAULT_VIEWER_URL = "rerun+http://127.0.0.1:9876/proxy"  # rerun's own default for --connect
+
+
+def _listening(url: str, timeout: float = 1.0) -> bool:
+    """Whether something accepts TCP connections at the host and port of a viewer URL."""
+    import socket
+    from urllib.parse import urlsplit
+
+    parts = urlsplit(url.replace("rerun+", "", 1))
+    if parts.hostname is None:
+        raise RunError(f"--url {url}: expected an address like {DEFAULT_VIEWER_URL}")
+    try:
+        port = parts.port or (443 if parts.scheme == "https" else 80)
+    except ValueError as exc:
+        raise RunError(f"--url {url}: {exc}") from None
+    try:
+        with socket.create_connection((parts.hostname, port), timeout=timeout):
+            return True
+    except OSError:
+        return False
 
 
 def _make_learner(args: argparse.Namespace) -> Any:
@@ -371,20 +398,44 @@ def _load_long_term(learner: Any, path: str) -> None:
           flush=True)
 
 
-def _check_output(path: str | None, flag: str, suffixes: tuple[str, ...] = ()) -> None:
-    """Refuse an output path that cannot be written, before any work is done."""
+def _check_output(path: str | None, flag: str, suffixes: tuple[str, ...] = (), *,
+                  directory: bool = False) -> None:
+    """Refuse an output path that cannot be written, before any work is done.
+
+    `directory`: the flag names a directory to write files in (created if missing), not a file.
+    The nearest existing folder is probed by creating and removing a file in it, so that a
+    read-only or special file system (``/proc``) is refused here, also for root.
+    """
     if path is None:
         return
     p = Path(path)
     if suffixes and p.suffix.lower() not in suffixes:
         raise RunError(f"{flag} {path}: expected a {' or '.join(suffixes)} file")
-    if p.is_dir():
+    if directory:
+        if p.exists() and not p.is_dir():
+            raise RunError(f"{flag} {path}: is a file, not a directory")
+    elif p.is_dir():
         raise RunError(f"{flag} {path}: is a directory")
-    parent = p.parent
+    parent = p if directory else p.parent
     while not parent.exists():
         parent = parent.parent
-    if not os.access(parent, os.W_OK):
-        raise RunError(f"{flag} {path}: {parent} is not writable")
+    if not parent.is_dir():
+        raise RunError(f"{flag} {path}: {parent} is not a directory")
+    try:
+        with tempfile.TemporaryFile(dir=parent):
+            pass
+    except OSError as exc:
+        raise RunError(f"{flag} {path}: cannot write in {parent} "
+                       f"({exc.strerror or exc})") from None
+
+
+def _write_json(path: str, data: Any, flag: str = "--json") -> None:
+    """Write `data` as JSON to `path`; a failure is a `RunError` naming the flag."""
+    try:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        Path(path).write_text(json.dumps(data, indent=2) + "\n")
+    except OSError as exc:
+        raise RunError(f"{flag} {path}: could not write ({exc.strerror or exc})") from None
 
 
 def save_long_term(learner: Any, path: str, *, extra: dict) -> str:
@@ -459,6 +510,8 @@ def run(args: argparse.Namespace) -> int:
         raise RunError(f"--seed must be a non-negative integer, got {args.seed}")
     _check_output(args.concepts_out, "--concepts-out")
     _check_output(args.record_stream, "--record-stream", (".npz", ".csv"))
+    _check_output(args.json, "--json")
+    _check_output(args.save, "--save", (".rrd",))
     try:
         import app.session  # noqa: F401
     except ImportError as exc:
@@ -518,9 +571,13 @@ def _run_session(args: argparse.Namespace, learner: Any, rec: Any, viewer: Any,
             if session is not None:
                 session.close()
             if rec is not None:
-                rec.flush()
-                rec.disconnect()
-                kept.append(f"recording {args.save or where} closed")
+                try:
+                    rec.flush()
+                    rec.disconnect()
+                    kept.append(f"recording {args.save or where} closed")
+                except RuntimeError as exc:  # a viewer that went away while we ran
+                    print(f"smcl run: warning: the recording could not be delivered: {exc}",
+                          file=sys.stderr, flush=True)
             kept.extend(_keep_outputs(args, learner, streams, session))
     if interrupted:
         print("interrupted; kept: " + ("; ".join(kept) if kept else "nothing (no output flag)"),
@@ -529,8 +586,7 @@ def _run_session(args: argparse.Namespace, learner: Any, rec: Any, viewer: Any,
     summary = summarize(args, session, tally, interrupted=interrupted, wall_seconds=wall,
                         where=where, result=result)
     if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(summary, indent=2) + "\n")
+        _write_json(args.json, summary)
     print(json.dumps({k: v for k, v in summary.items() if k not in ("concepts", "stats")}),
           flush=True)
     if args.save:
@@ -607,6 +663,7 @@ def learn(args: argparse.Namespace) -> int:
         raise RunError(f"--hz must be a positive number, got {args.hz}")
     _check_output(args.concepts_out, "--concepts-out")
     _check_output(args.save, "--save", (".rrd",))
+    _check_output(args.json, "--json")
     stream = read_stream(args.stream, sensors=args.sensors, motors=args.motors)
     if stream.n_sensors < 1 or stream.n_motors < 1:
         raise RunError(f"{args.stream}: the learner needs at least one sensor and one motor "
@@ -614,6 +671,10 @@ def learn(args: argparse.Namespace) -> int:
                        f"(columns {list(stream.columns)})")
     kwargs = {} if args.l_min is None else {"l_min": args.l_min}
     config = LearnerConfig(n_sensors=stream.n_sensors, n_motors=stream.n_motors, **kwargs)
+    if args.l_min is not None and config.window_length > len(stream):
+        raise RunError(f"--l-min {args.l_min}: the window around a change point would be "
+                       f"{config.window_length} samples (2 x 10 x l_min), longer than the "
+                       f"stream's {len(stream)}; no concept could be found")
     learner = ConceptLearner(config)
     if args.concepts:
         _load_long_term(learner, args.concepts)
@@ -696,8 +757,7 @@ def learn(args: argparse.Namespace) -> int:
         "concepts_out": args.concepts_out,
     }
     if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(summary, indent=2) + "\n")
+        _write_json(args.json, summary)
     print(json.dumps({k: v for k, v in summary.items() if k not in ("concepts", "stats")}),
           flush=True)
     return 130 if interrupted else 0
@@ -711,6 +771,9 @@ def experiment(args: argparse.Namespace) -> int:
     """Run ``smcl experiment`` (`app.experiment.main`); a signal stops it with a message."""
     from app.experiment import main as experiment_main
 
+    _check_output(args.json, "--json")
+    _check_output(args.save_concepts, "--save-concepts", directory=True)
+    _check_output(args.save_dir, "--save", directory=True)
     try:
         with _interruptible():
             return experiment_main(args)
@@ -732,8 +795,13 @@ def view(args: argparse.Namespace) -> int:
     from app.viewer import WebViewer, has_display, open_native, wait_forever
 
     path = Path(args.file)
+    if path.is_dir():
+        raise RunError(f"{path}: is a directory; give a .rrd recording")
     if not path.is_file():
         raise RunError(f"{path}: no such file")
+    if path.suffix.lower() != ".rrd":
+        raise RunError(f"{path}: expected a .rrd recording (smcl run --save, smcl learn --save)")
+    _check_output(args.screenshot, "--screenshot", (".png",))
     if args.screenshot:
         return _screenshot(path, args.screenshot)
     if has_display() and not args.web:
@@ -748,8 +816,12 @@ def view(args: argparse.Namespace) -> int:
 
 
 def _screenshot(path: Path, png: str) -> int:
-    from app.viewer import ViewerError, WebViewer, browse
+    from app.viewer import ViewerError, WebViewer, browse, check_browser
 
+    try:
+        check_browser()  # before a viewer is started for nothing
+    except ViewerError as exc:
+        raise RunError(str(exc)) from exc
     with WebViewer([path]) as viewer:
         try:
             report = browse(viewer.url, screenshot=png, timeout=900)

@@ -230,9 +230,12 @@ class RecognitionLog:
                  behaviors) -> None:
         self.labels, self.categories, self.floor = labels, categories, floor
         self.behaviors = [b for b in behaviors if b.name in labels]
+        self._tie = self.behaviors[0].config.tie if self.behaviors else 0.0
         self.tally = Recognition()
         self.partial_over_full = 0   # steps where a partial won while its basic was active
         self.contested = 0           # steps where a partial and its basic were both active
+        self.partial_higher = 0      # contested steps where a partial's activation was higher
+        self.partial_clear = 0       # ... and not tied with it by the recognition rule
         self.last = None             # (nearest type, recognising behavior) of a scored step
 
     def on_reset(self, session) -> None:  # noqa: D102
@@ -252,14 +255,23 @@ class RecognitionLog:
         self.last = (truth, winner)
         label = self.labels[winner.name]
         self.tally.add(truth, label)
-        active = [b.name for b in self.behaviors if b.activation > self.floor]
-        basics = [n for n in active
-                  if self.labels[n] == label and self.categories.get(n) == "basic"]
-        partials = [n for n in active
-                    if self.labels[n] == label and self.categories.get(n) == "partial"]
+        active = [b for b in self.behaviors if b.activation > self.floor
+                  and self.labels[b.name] == label]
+        basics = [b.activation for b in active if self.categories.get(b.name) == "basic"]
+        partials = [b.activation for b in active if self.categories.get(b.name) == "partial"]
         if basics and partials:
             self.contested += 1
             self.partial_over_full += self.categories.get(winner.name) == "partial"
+            # the paper's open problem itself: a partial more active than every full one
+            self.partial_higher += max(partials) > max(basics)
+            # ... and outside the rule's tie: its distance d = ln((1 - a) / a) the least by
+            # more than `tie`, so the lookback never compares it with the full one
+            self.partial_clear += _distance(max(partials)) < _distance(max(basics)) - self._tie
+
+
+def _distance(activation: float) -> float:
+    """The mean distance ``d`` an activation ``1 / (1 + e^d)`` stands for."""
+    return float(np.log((1.0 - activation) / activation))
 
 
 # ---------------------------------------------------------------------- one session each
@@ -390,7 +402,9 @@ def _evaluate(args) -> dict:
     finally:
         recording.close()
     return {"session": session, "tally": log.tally, "partial_over_full": log.partial_over_full,
-            "contested": log.contested, "sim_seconds": summary["sim_seconds"],
+            "contested": log.contested, "partial_higher": log.partial_higher,
+            "partial_clear": log.partial_clear,
+            "sim_seconds": summary["sim_seconds"],
             "winners": summary["winners"]}
 
 
@@ -462,12 +476,14 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
         evals = (f.result() for f in as_completed(futures)) if pool is not None else map(
             _evaluate, jobs)
         recognition, per_block = Recognition(), {}
-        partial_over_full = contested = 0
+        partial_over_full = contested = partial_higher = partial_clear = 0
         for r in evals:
             recognition.merge(r["tally"])
             per_block.setdefault(cfg.block_of(r["session"]), Recognition()).merge(r["tally"])
             partial_over_full += r["partial_over_full"]
             contested += r["contested"]
+            partial_higher += r["partial_higher"]
+            partial_clear += r["partial_clear"]
             sim_seconds += r["sim_seconds"]
             done += 1
             if progress:
@@ -497,7 +513,11 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
         "learning_sessions": rows,
         "recognition": rec,
         "partial_over_full": {"steps": partial_over_full, "contested_steps": contested,
-                              "share": partial_over_full / contested if contested else None},
+                              "share": partial_over_full / contested if contested else None,
+                              "higher_steps": partial_higher,
+                              "higher_share": partial_higher / contested if contested else None,
+                              "clear_steps": partial_clear,
+                              "clear_share": partial_clear / contested if contested else None},
         "paper": PAPER,
         "sim_seconds": sim_seconds,
         "wall_seconds": time.perf_counter() - t0,
@@ -623,8 +643,11 @@ def format_table(result: dict) -> str:
     pof = result["partial_over_full"]
     if pof["contested_steps"]:
         lines.append(f"\npartial concept recognised over its full concept in {pof['steps']} of "
-                     f"{pof['contested_steps']} contested steps ({100 * pof['share']:.1f}%)")
-    lines.append(f"\nsimulated {result['sim_seconds'] / 60:.0f} min in "
+                     f"{pof['contested_steps']} contested steps ({100 * pof['share']:.1f}%); "
+                     f"more active than it in {pof['higher_steps']} "
+                     f"({100 * pof['higher_share']:.1f}%), beyond the tie in "
+                     f"{pof['clear_steps']} ({100 * pof['clear_share']:.1f}%)")
+    lines.append(f"\nsimulated {result['sim_seconds'] / 60:.3g} min in "
                  f"{result['wall_seconds']:.1f} s wall")
     return "\n".join(lines)
 
@@ -738,8 +761,31 @@ def _lookback(text: str) -> tuple[int, ...]:
             f"expected comma-separated integers or 'none', got {text!r}") from None
 
 
+# the configuration fields whose flag has another name, so that an error names the flag
+_FLAG_OF = {"scale_quantile": "--quantile", "working_memory_size": "--working-memory",
+            "save_dir": "--save", "merge_partials": "--merge-partials"}
+
+
 def config_from_args(args) -> ExperimentConfig:
-    """Build the protocol from parsed ``smcl experiment`` flags."""
+    """Build the protocol from parsed ``smcl experiment`` flags.
+
+    Raises
+    ------
+    ConfigError
+        A flag's value is refused; the message starts with the flag.
+    """
+    try:
+        return _config_from_args(args)
+    except ConfigError as exc:
+        text = str(exc)
+        field_name = text.split(" ", 1)[0]
+        flag = _FLAG_OF.get(field_name, "--" + field_name.replace("_", "-"))
+        if field_name in _FLAG_OF or field_name in vars(args):
+            raise ConfigError(flag + text[len(field_name):]) from None
+        raise
+
+
+def _config_from_args(args) -> ExperimentConfig:
     kwargs = {}
     if args.workers is not None:
         kwargs["workers"] = args.workers
@@ -770,6 +816,11 @@ def main(args) -> int:
     result = run_experiment(cfg, progress=not args.quiet, save_concepts_dir=args.save_concepts)
     print(format_table(result))
     if args.json:
-        write_json(result, args.json)
+        try:
+            write_json(result, args.json)
+        except OSError as exc:  # checked before the run; a disk can still fill up
+            print(f"smcl experiment: error: --json {args.json}: could not write "
+                  f"({exc.strerror or exc}); the table above is the result", file=sys.stderr)
+            return 1
         print(f"wrote {args.json}")
     return 0

@@ -261,8 +261,10 @@ def read_stream(path: str | os.PathLike, *, sensors: Sequence[str | int] | str |
     bad = ~np.isfinite(X)
     if bad.any():
         row, col = np.argwhere(bad)[0]
+        where = (f"line {_csv_line_of(path, int(row))} (sample {int(row)})" if kind == "csv"
+                 else f"sample {int(row)}")
         raise StreamFileError(
-            f"{path}: non-finite value ({X[row, col]}) at sample {int(row)}, column "
+            f"{path}: non-finite value ({X[row, col]}) at {where}, column "
             f"{names[(sens + mots)[col]]!r}; the learner needs finite numbers everywhere"
         )
     return Stream(X=np.ascontiguousarray(X), n_sensors=len(sens), n_motors=len(mots),
@@ -370,6 +372,17 @@ def _read_csv(path: Path) -> tuple[list[str], np.ndarray, float | None]:
     if table is None:  # something is wrong: find it line by line, to say where
         table = _slow_table(path, header, body, body_at)
     return header, table, hz
+
+
+def _csv_line_of(path: Path, row: int) -> int:
+    """Return the 1-based line of `path` that holds sample `row` (after the header).
+
+    Blank lines and ``#`` comments hold no sample, as in `_read_csv`; only called to say where
+    something is wrong.
+    """
+    data = [i for i, line in enumerate(path.read_text().splitlines())
+            if line.strip() and not line.lstrip().startswith("#")]
+    return data[row + 1] + 1  # data[0] is the header
 
 
 def _fast_table(body: list[str], width: int) -> np.ndarray | None:

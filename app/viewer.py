@@ -188,7 +188,8 @@ def open_native(files: Sequence[str | os.PathLike]) -> int:
 # ---------------------------------------------------------------------------------------------
 # the web viewer in headless Chromium (for tests and documentation screenshots)
 
-CHROMIUM = "/usr/bin/chromium"
+# Debian's chromium by default; SMCL_CHROMIUM names another Chromium or Chrome binary
+CHROMIUM = os.environ.get("SMCL_CHROMIUM", "/usr/bin/chromium")
 CHROMIUM_FLAGS = ("--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
                   "--disable-background-networking", "--disable-component-update",
                   "--disable-sync", "--no-first-run")
@@ -230,6 +231,17 @@ _SIZE_JS = ("() => { try { return window._handle.save_recording().length } "
             "catch (e) { return -1 } }")
 
 
+def check_browser() -> None:
+    """Raise `ViewerError` saying what is missing if `browse` cannot run here."""
+    try:
+        import playwright.sync_api  # noqa: F401
+    except ImportError as exc:
+        raise ViewerError("the browser needs Python playwright (pip install playwright)") from exc
+    if not Path(CHROMIUM).exists():
+        raise ViewerError(f"the browser needs Chromium at {CHROMIUM} (apt-get install "
+                          "chromium, or set SMCL_CHROMIUM to a Chromium binary)")
+
+
 def browse(url: str, *, screenshot: str | os.PathLike | None = None,
            size: tuple[int, int] = (1600, 1000), timeout: float = 120.0,
            settle: float = 4.0) -> BrowserReport:
@@ -259,13 +271,9 @@ def browse(url: str, *, screenshot: str | os.PathLike | None = None,
     import base64
     import re
 
-    try:
-        from playwright.sync_api import sync_playwright
-    except ImportError as exc:
-        raise ViewerError("the browser needs Python playwright (pip install playwright)") from exc
-    if not Path(CHROMIUM).exists():
-        raise ViewerError(f"the browser needs Debian's chromium at {CHROMIUM} "
-                          "(apt-get install chromium)")
+    check_browser()
+    from playwright.sync_api import sync_playwright
+
     errors: list[str] = []
     started = time.monotonic()
     with sync_playwright() as pw:

@@ -167,6 +167,10 @@ def _open(path) -> tuple[dict, dict[str, np.ndarray]]:
     path = Path(path)
     if not path.is_file():
         raise MemoryFileError(f"{path}: no such concept file")
+    with open(path, "rb") as fh:
+        magic = fh.read(4)
+    if magic and not magic.startswith(b"PK"):  # every .npz is a zip archive
+        raise MemoryFileError(f"{path}: not an smcl concept file (not an .npz archive)")
     try:
         with np.load(path, allow_pickle=False) as data:
             if _HEADER not in data.files:

@@ -6,6 +6,7 @@ import json
 import signal
 import subprocess
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -109,6 +110,22 @@ def test_learn_reads_a_robot_log_with_its_own_column_names(tmp_path):
     (["run", "--seed", "-1", "--headless"], "--seed must be a non-negative integer"),
     (["run", "--headless", "--record-stream", "{d}/s.h5"], "expected a .npz or .csv file"),
     (["run", "--headless", "--no-learn", "--concepts-out", "{d}/c.npz"], "needs the learner"),
+    # outputs are refused before any work is done, each naming its flag
+    (["learn", "{d}/good.csv", "--l-min", "1000"],
+     r"--l-min 1000: .* 20000 samples .* longer than the stream's 10"),
+    (["learn", "{d}/good.csv", "--json", "{d}"], "--json .*: is a directory"),
+    (["learn", "{d}/good.csv", "--json", "{d}/good.csv/x.json"], "good.csv is not a directory"),
+    (["run", "--headless", "--json", "{d}"], "--json .*: is a directory"),
+    (["run", "--minutes", "0.05", "--save", "{d}/x.txt"], "--save .*: expected a .rrd file"),
+    (["experiment", "--sessions", "2", "--json", "{d}"], "--json .*: is a directory"),
+    (["experiment", "--sessions", "2", "--save-concepts", "{d}/good.csv"],
+     "--save-concepts .*: is a file, not a directory"),
+    (["experiment", "--sessions", "2", "--save", "{d}/good.csv"], "is a file, not a directory"),
+    (["experiment", "--sessions", "2", "--quantile", "2"], r"--quantile must be a number in"),
+    (["experiment", "--sessions", "2", "--working-memory", "0"], "--working-memory must be"),
+    (["view", "{d}"], "is a directory; give a .rrd recording"),
+    (["view", "{d}/good.csv"], "expected a .rrd recording"),
+    (["run", "--concepts", "{d}/good.csv", "--headless"], r"not an \.npz archive"),
 ])
 def test_bad_requests_exit_2_and_say_why(tmp_path, capsys, argv, message):
     (tmp_path / "bad.csv").write_text("s0,m0\n1,2\n3\n")
@@ -119,6 +136,30 @@ def test_bad_requests_exit_2_and_say_why(tmp_path, capsys, argv, message):
     assert code == 2
     assert f"smcl {argv[0]}: error:" in err
     assert __import__("re").search(message, err), err
+
+
+def test_an_unwritable_place_and_an_absent_viewer_are_refused_before_the_run(tmp_path,
+                                                                             capsys):
+    import socket
+
+    with socket.socket() as probe:  # a port nothing listens on once this closes
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    cases = [(["run", "--minutes", "0.05", "--connect", "--url",
+               f"rerun+http://127.0.0.1:{port}/proxy"], "--connect: no viewer is listening")]
+    if Path("/proc/self").is_dir():  # a file system nobody can create files in, root included
+        cases += [(["run", "--headless", "--json", "/proc/x.json"],
+                   "--json /proc/x.json: cannot write in /proc"),
+                  (["experiment", "--sessions", "2", "--json", "/proc/x.json"],
+                   "cannot write in /proc"),
+                  (["learn", str(tmp_path / "good.csv"), "--concepts-out", "/proc/c.npz"],
+                   "--concepts-out /proc/c.npz: cannot write in /proc")]
+    (tmp_path / "good.csv").write_text("s0,m0\n" + "0,1\n" * 10)
+    for argv, message in cases:
+        assert main(argv) == 2, argv
+        out = capsys.readouterr()
+        assert message in out.err, (argv, out.err)
+        assert "simulated minutes" not in out.out  # the session never started
 
 
 def test_argparse_errors_exit_2_with_usage(capsys):

@@ -119,7 +119,8 @@ def test_partial_over_full_counts_steps_where_both_are_active():
     for a_full, a_part, a_wall, truth in steps:
         full.activation, part.activation, wall.activation = a_full, a_part, a_wall
         log.on_step(None, SimpleNamespace(info={"nearest_type": truth}), [])
-    assert (log.contested, log.partial_over_full) == (2, 1)
+    assert (log.contested, log.partial_over_full, log.partial_higher) == (2, 1, 1)
+    assert log.partial_clear == 1  # 0.05 above the full one: far beyond the rule's tie
     assert log.tally.samples == 4 and log.tally.correct == 4
 
 
@@ -311,7 +312,7 @@ def test_working_memory_flag_reaches_the_learner_config():
     assert default.working_memory_size == ExperimentConfig().learner.working_memory_size
     paper = experiment.config_from_args(parser.parse_args(["--working-memory", "10"])).learner
     assert paper.working_memory_size == 10
-    with pytest.raises(ConfigError, match="working_memory_size"):
+    with pytest.raises(ConfigError, match="^--working-memory must be at least 1"):
         experiment.config_from_args(parser.parse_args(["--working-memory", "0"]))
 
 

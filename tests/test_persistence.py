@@ -69,7 +69,9 @@ def test_truncated_corrupt_foreign_and_newer_files_get_clear_errors(tmp_path):
     (tmp_path / "trunc.npz").write_bytes(blob[: len(blob) // 2])
     cases["trunc.npz"] = "corrupt or truncated"
     (tmp_path / "junk.npz").write_bytes(b"hello, not a zip")
-    cases["junk.npz"] = "corrupt or truncated"
+    cases["junk.npz"] = r"not an smcl concept file \(not an .npz archive\)"
+    (tmp_path / "stream.csv").write_text("s0,m0\n1,2\n")
+    cases["stream.csv"] = r"not an \.npz archive"
     np.savez(tmp_path / "foreign.npz", x=np.arange(3))
     cases["foreign.npz"] = "not an smcl concept file"
     header = json.dumps({"format": "smcl-concepts", "version": VERSION + 1, "concepts": []})
