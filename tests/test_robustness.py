@@ -433,7 +433,7 @@ def test_any_csv_text_is_a_stream_or_a_stream_error(tmp_path, text):
 
 @SOME
 @given(rows=st.integers(1, 30), cols=st.integers(2, 6), data=st.data())
-def test_a_nonfinite_cell_is_named_by_sample_and_column(tmp_path, rows, cols, data):
+def test_a_nonfinite_cell_is_named_by_line_sample_and_column(tmp_path, rows, cols, data):
     X = np.zeros((rows, cols))
     r, c = data.draw(st.integers(0, rows - 1)), data.draw(st.integers(0, cols - 1))
     X[r, c] = data.draw(st.sampled_from([math.nan, math.inf, -math.inf]))
@@ -446,7 +446,9 @@ def test_a_nonfinite_cell_is_named_by_sample_and_column(tmp_path, rows, cols, da
     else:
         np.savez(path, sensors=X[:, :-1], motors=X[:, -1:])
         names = [f"s{i}" for i in range(cols - 1)] + ["m0"]
-    with pytest.raises(StreamFileError, match=rf"at sample {r}, column '{names[c]}'"):
+    # a CSV names the file's line too: the header is line 1, sample r on line r + 2
+    where = rf"line {r + 2} \(sample {r}\)" if suffix == ".csv" else rf"sample {r}"
+    with pytest.raises(StreamFileError, match=rf"at {where}, column '{names[c]}'"):
         read_stream(path)
 
 
