@@ -62,7 +62,7 @@ from smcl.concept_behavior import (
 from smcl.config import LearnerConfig
 from smcl.errors import ConfigError
 from smcl.learner import ConceptLearner
-from smcl.subsumption import merge_subsumed, pool_subsumed
+from smcl.subsumption import merge_subsumed
 
 #: The paper's figures, printed beside ours.
 PAPER = {"basic_learned": 4, "extra_per_session": 2 / 5, "partial_per_session": 2.2,
@@ -94,14 +94,9 @@ class ExperimentConfig:
         (``smcl.subsumption``; ours, aimed at the paper's open problem). False (default, the
         paper's): every long-term concept acts as a behavior. Measured in docs/experiment.md:
         the fold lowers how often a partial beats its full concept, and accuracy with it.
-    pool_parts : bool
-        Keep every concept acting, but let each concept that holds parts (`smcl.subsumption`)
-        track its parts' exemplars beside its own (`pool_subsumed`), so that no part is ever
-        more active than its whole. False (default). Not with `merge_partials`.
     part_ratio : float or None
-        With `merge_partials` or `pool_parts`: a concept counts as part of a longer one only if
-        it is at most this share of its length (`smcl.subsumption.find_subsumed`); None
-        (default): any shorter one.
+        With `merge_partials`: a concept is folded into a longer one only if it is at most this
+        share of its length (`smcl.subsumption.find_subsumed`); None (default): any shorter one.
     adapt : bool
         Evaluation sessions run a learner too, disabled (``enabled = False``: detection and
         matching, no discovery or promotion), over a copy of the session's concepts, so that
@@ -127,7 +122,6 @@ class ExperimentConfig:
     seed: int = 0
     memory: str = "lifelong"
     merge_partials: bool = False
-    pool_parts: bool = False
     part_ratio: float | None = None
     adapt: bool = False
     corner_steps: int = CORNER_STEPS
@@ -157,9 +151,6 @@ class ExperimentConfig:
         if (isinstance(self.corner_steps, bool) or not isinstance(self.corner_steps, int)
                 or self.corner_steps < 0):
             raise ConfigError(f"corner_steps must be an integer >= 0, got {self.corner_steps!r}")
-        if self.merge_partials and self.pool_parts:
-            raise ConfigError("merge_partials and pool_parts exclude each other: a folded part "
-                              "no longer acts, a pooled one does")
         if self.memory not in MEMORY_MODES:
             raise ConfigError(f"memory must be one of {MEMORY_MODES}, got {self.memory!r}")
         if self.part_ratio is not None and (
@@ -379,16 +370,11 @@ def _outcome(cfg: ExperimentConfig, session: int, learner: ConceptLearner, truth
     # a snapshot: a lifelong learner goes on accommodating its live concepts
     raw = copy.deepcopy(learner.long_term)
     concepts, merged = raw, {}
-    lc = cfg.learner
     if cfg.merge_partials:
+        lc = cfg.learner
         concepts, merged = merge_subsumed(raw, n_dims=lc.n_dims, level=lc.match_level,
                                           stretches=lc.match_stretches,
                                           part_ratio=cfg.part_ratio)
-    elif cfg.pool_parts:  # every concept still acts and scores as learned: only exemplars move
-        concepts, pooled = pool_subsumed(raw, n_dims=lc.n_dims, level=lc.match_level,
-                                         stretches=lc.match_stretches,
-                                         part_ratio=cfg.part_ratio)
-        summary = {**summary, "pooled": pooled}
     used = score_concepts(concepts, truth, cfg.corner_steps) if merged else scores
     return Learned(session, concepts, used, raw, scores, merged, summary)
 
@@ -512,8 +498,7 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
         "protocol": {"sessions": cfg.sessions, "learn_every": cfg.learn_every,
                      "minutes": cfg.minutes, "learn_minutes": cfg.learning_minutes,
                      "seed": cfg.seed, "memory": cfg.memory,
-                     "merge_partials": cfg.merge_partials, "pool_parts": cfg.pool_parts,
-                     "part_ratio": cfg.part_ratio,
+                     "merge_partials": cfg.merge_partials, "part_ratio": cfg.part_ratio,
                      "adapt": cfg.adapt,
                      "horizon": cfg.behavior.horizon,
                      "trigger": cfg.behavior.trigger, "track_length": cfg.behavior.track_length,
@@ -572,7 +557,6 @@ def learning_rows(cfg: ExperimentConfig, learned: dict) -> list[dict]:
             "held": {k: all_cats.count(k) for k in ("basic", "partial", "extra", "duplicate")},
             "met": dict(outcome.summary.get("met", {})),
             "merged": {str(k): v for k, v in sorted(outcome.merged.items())},
-            "pooled": {str(k): v for k, v in sorted(outcome.summary.get("pooled", {}).items())},
             "concepts": [
                 {"id": s.id, "label": s.label, "category": s.category, "purity": s.purity,
                  "coverage": s.coverage, "kind": c.kind, "n": c.n, "length": c.length,
@@ -752,13 +736,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--merge-partials", action="store_true",
                         help="fold concepts that are part of a longer one into it before "
                              "evaluation (smcl.subsumption)")
-    parser.add_argument("--pool-parts", action="store_true",
-                        help="keep every concept acting; a concept that holds parts also tracks "
-                             "their exemplars, so no part is more active than its whole")
     parser.add_argument("--part-ratio", type=float, default=d.part_ratio, metavar="R",
-                        help="with --merge-partials or --pool-parts: a concept is part of a "
-                             "longer one only if at most R times its length (default: any "
-                             "shorter)")
+                        help="with --merge-partials: a concept is folded into a longer one only "
+                             "if at most R times its length (default: any shorter)")
     parser.add_argument("--adapt", action="store_true",
                         help="evaluation sessions run the learner disabled: matches accommodate "
                              "the concepts (and add exemplars); no discovery or promotion")
@@ -783,8 +763,7 @@ def _lookback(text: str) -> tuple[int, ...]:
 
 # the configuration fields whose flag has another name, so that an error names the flag
 _FLAG_OF = {"scale_quantile": "--quantile", "working_memory_size": "--working-memory",
-            "save_dir": "--save", "merge_partials": "--merge-partials",
-            "pool_parts": "--pool-parts"}
+            "save_dir": "--save", "merge_partials": "--merge-partials"}
 
 
 def config_from_args(args) -> ExperimentConfig:
@@ -817,8 +796,7 @@ def _config_from_args(args) -> ExperimentConfig:
     return ExperimentConfig(sessions=args.sessions, learn_every=args.learn_every,
                             minutes=args.minutes, learn_minutes=args.learn_minutes,
                             seed=args.seed, memory=args.memory,
-                            merge_partials=args.merge_partials, pool_parts=args.pool_parts,
-                            part_ratio=args.part_ratio,
+                            merge_partials=args.merge_partials, part_ratio=args.part_ratio,
                             adapt=args.adapt,
                             corner_steps=args.corner_steps, behavior=behavior,
                             save_dir=args.save_dir,

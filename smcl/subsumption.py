@@ -108,39 +108,3 @@ def merge_subsumed(concepts: Sequence, *, n_dims: int, level: float = 0.05,
             container.occurrences = sorted(set(container.occurrences) | set(c.occurrences))
             container.exemplars = [*container.exemplars, *copy.deepcopy(c.exemplars)]
     return [kept[c.id] for c in concepts if c.id in kept], merged
-
-
-def pool_subsumed(concepts: Sequence, *, n_dims: int, level: float = 0.05,
-                  stretches: Sequence[float] = (0.0,), part_ratio: float | None = None
-                  ) -> tuple[list, dict[int, int]]:
-    """Give every concept that holds parts the exemplars of those parts; remove nothing.
-
-    `n_dims`, `level`, `stretches` and `part_ratio` as in `find_subsumed`. Where `merge_subsumed`
-    folds a part away, this keeps it acting, and a container's behavior tracks its own exemplars
-    and its parts'. A tracking behavior's distance is the least over its exemplars' stretches, so
-    the container is then at least as active as each of its parts at every step: no partial
-    concept out-activates the concept that holds it, the paper's open problem.
-
-    Returns
-    -------
-    concepts : list of Concept
-        Copies of all the concepts, in the original order; only ``exemplars`` change, so
-        statistics and occurrences (and any scoring of them) stay those of the learner.
-    pooled : dict
-        ``{part id: outermost container id}``, as `merge_subsumed`'s ``merged``.
-    """
-    holds = find_subsumed(concepts, n_dims=n_dims, level=level, stretches=stretches,
-                          part_ratio=part_ratio)
-
-    def outermost(cid: int) -> int:
-        while cid in holds:
-            cid = holds[cid]
-        return cid
-
-    pooled = {part: outermost(part) for part in holds}
-    out = {c.id: copy.deepcopy(c) for c in concepts}
-    for c in concepts:
-        if c.id in pooled:
-            container = out[pooled[c.id]]
-            container.exemplars = [*container.exemplars, *copy.deepcopy(c.exemplars)]
-    return [out[c.id] for c in concepts], pooled

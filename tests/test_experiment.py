@@ -354,25 +354,3 @@ def test_velocity_flag_reaches_the_behaviors_config():
     assert cfg.behavior.velocity == 3.0
     with pytest.raises(ConfigError, match="velocity"):
         experiment.config_from_args(parser.parse_args(["--velocity", "-1"]))
-
-
-def test_pool_parts_keeps_every_concept_and_its_scores(learned):
-    """Pooled, every long-term concept still acts and scores as learned; only exemplars move."""
-    import argparse
-    from dataclasses import replace
-
-    parser = argparse.ArgumentParser()
-    experiment.add_arguments(parser)
-    assert experiment.config_from_args(parser.parse_args(["--pool-parts"])).pool_parts
-    with pytest.raises(ConfigError, match="exclude each other"):
-        ExperimentConfig(merge_partials=True, pool_parts=True)
-    learner, truth, summary, scores = learned
-    out = experiment._outcome(replace(CFG, pool_parts=True), 1, learner, truth, summary, scores)
-    raw = {c.id: c for c in learner.long_term}
-    assert [c.id for c in out.concepts] == [c.id for c in learner.long_term]
-    assert out.scores == scores and out.merged == {}
-    for c in out.concepts:  # a container gains exactly its parts' exemplars
-        parts = [p for p, w in out.summary["pooled"].items() if w == c.id]
-        assert len(c.exemplars) == len(raw[c.id].exemplars) + sum(
-            len(raw[p].exemplars) for p in parts)
-        assert c.occurrences == raw[c.id].occurrences

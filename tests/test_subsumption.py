@@ -62,38 +62,3 @@ def test_a_part_ratio_folds_pieces_and_keeps_near_equals_apart():
     for bad in (0, 1.5, -0.2, True, "0.7"):
         with pytest.raises(ValueError, match="part_ratio"):
             find_subsumed(everything, n_dims=5, part_ratio=bad)
-
-
-def test_a_pooled_whole_is_never_less_active_than_its_part():
-    """The paper's open problem, by construction: pooled, the whole tracks its part's exemplars."""
-    from smcl.concept_behavior import ConceptBehavior
-    from smcl.subsumption import pool_subsumed
-
-    n_s, n_m = 2, 2
-    rng = np.random.default_rng(7)
-    rows = series(300, 0, dims=4)  # sensors 0-1, motors 2-3
-    whole = concept(1, rows, (0, 1, 2, 3), n=6, occ=[(1000, 1300), (5000, 5300)])
-    whole.exemplars = [rows + rng.normal(0, 0.05, rows.shape) for _ in range(2)]
-    part = concept(2, rows[100:220] + rng.normal(0, 0.01, (120, 4)), (0, 1, 2, 3), mu=0.003,
-                   occ=[(2100, 2220)])
-    piece = rows[100:220] + 0.04  # its instance was the same shape, met a little nearer
-    part.exemplars = [piece + rng.normal(0, 0.01, piece.shape)]
-    other = concept(3, series(150, 5, dims=4), (0, 1, 2, 3), mu=0.003)
-    other.exemplars = [other.center.copy()]
-    pooled, holds = pool_subsumed([whole, part, other], n_dims=4)
-    assert holds == {2: 1} and [c.id for c in pooled] == [1, 2, 3]
-    assert len(pooled[0].exemplars) == 3 and len(pooled[1].exemplars) == 1
-    assert pooled[0].occurrences == whole.occurrences  # scoring sees the concept as learned
-    assert len(whole.exemplars) == 2  # the originals are untouched
-
-    stream = piece[:, :n_s] + rng.normal(0, 0.01, (piece.shape[0], n_s))
-    stream = np.concatenate([rows[:80, :n_s], stream, rows[220:, :n_s]])
-    plain = [ConceptBehavior(c, n_s, n_m) for c in (whole, part)]
-    pool = [ConceptBehavior(c, n_s, n_m) for c in pooled[:2]]
-    plain_part_ahead = 0
-    for x in stream:
-        for b in (*plain, *pool):
-            b.step(x, 0.0)
-        plain_part_ahead += plain[1].activation > plain[0].activation
-        assert pool[0].activation >= pool[1].activation
-    assert plain_part_ahead > 50  # without the pool the part out-activates its whole
