@@ -29,6 +29,7 @@ and the behaviors get nothing but the sensorimotor vector.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import copy
 import json
 import math
@@ -60,6 +61,7 @@ from smcl.concept_behavior import (
     recognise,
 )
 from smcl.config import LearnerConfig
+from smcl.distance import one_blas_thread
 from smcl.errors import ConfigError
 from smcl.learner import ConceptLearner
 from smcl.subsumption import merge_subsumed
@@ -409,6 +411,16 @@ def _evaluate(args) -> dict:
 
 
 # ---------------------------------------------------------------------- the protocol
+def _one_blas_thread_for_good() -> None:
+    """Worker initializer: numpy's OpenBLAS on one thread for the life of the process.
+
+    With the default (one thread per core) each of the two workers' BLAS calls spins threads on
+    both cores, and two processes at once ran 3.6 times slower each than one alone (session 10's
+    machine, a 300 x 300 product loop); on one thread each they run at full speed side by side.
+    """
+    one_blas_thread().__enter__()
+
+
 def _progress(done: int, total: int, what: str, t0: float) -> None:
     width = 30
     filled = int(width * done / total)
@@ -444,7 +456,11 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
     learned: dict[int, Learned] = {}
     sim_seconds = 0.0
     learning = cfg.learning_sessions
-    pool = ProcessPoolExecutor(cfg.workers) if cfg.workers > 1 else None
+    pool = (ProcessPoolExecutor(cfg.workers, initializer=_one_blas_thread_for_good)
+            if cfg.workers > 1 else None)
+    # the learning chain runs here beside the workers: one BLAS thread here too
+    parallel = one_blas_thread() if pool is not None else contextlib.nullcontext()
+    parallel.__enter__()
     try:
         if cfg.memory == "blocks" and pool is not None:
             results = pool.map(_learn_block_start, [(cfg, s) for s in learning])
@@ -491,6 +507,7 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
     finally:
         if pool is not None:
             pool.shutdown()
+        parallel.__exit__(None, None, None)
     rows = learning_rows(cfg, learned)
     rec = recognition.as_dict()
     rec["per_block"] = {str(b): t.as_dict()["accuracy"] for b, t in sorted(per_block.items())}
