@@ -58,6 +58,7 @@ from smcl.concept_behavior import (
     TRIGGERS,
     ConceptBehavior,
     ConceptBehaviorConfig,
+    distance_of,
     recognise,
 )
 from smcl.config import LearnerConfig
@@ -264,16 +265,12 @@ class RecognitionLog:
         if basics and partials:
             self.contested += 1
             self.partial_over_full += self.categories.get(winner.name) == "partial"
+            part, full = max(partials), max(basics)
             # the paper's open problem itself: a partial more active than every full one
-            self.partial_higher += max(partials) > max(basics)
-            # ... and outside the rule's tie: its distance d = ln((1 - a) / a) the least by
-            # more than `tie`, so the lookback never compares it with the full one
-            self.partial_clear += _distance(max(partials)) < _distance(max(basics)) - self._tie
-
-
-def _distance(activation: float) -> float:
-    """Return the mean distance ``d`` an activation ``1 / (1 + e^d)`` stands for."""
-    return float(np.log((1.0 - activation) / activation))
+            self.partial_higher += part > full
+            # ... and outside the rule's tie: its distance the least by more than `tie`, so the
+            # lookback never compares it with the full one
+            self.partial_clear += distance_of(part) < distance_of(full) - self._tie
 
 
 # ---------------------------------------------------------------------- one session each
@@ -460,54 +457,54 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
             if cfg.workers > 1 else None)
     # the learning chain runs here beside the workers: one BLAS thread here too
     parallel = one_blas_thread() if pool is not None else contextlib.nullcontext()
-    parallel.__enter__()
-    try:
-        if cfg.memory == "blocks" and pool is not None:
-            results = pool.map(_learn_block_start, [(cfg, s) for s in learning])
-        else:
-            results = _learn_chain(cfg, learning)
-        jobs, futures = [], []
-        for outcome in results:
-            session = outcome.session
-            learned[session] = outcome
-            sim_seconds += outcome.summary["sim_seconds"]
-            done += 1
-            if progress:
-                _progress(done, total, f"learned in session {session}", t0)
-            if save_concepts_dir is not None:
-                from smcl.persistence import save_concepts
-
-                save_concepts(os.path.join(save_concepts_dir, f"session-{session:02d}.npz"),
-                              outcome.raw_concepts, config=cfg.learner,
-                              extra={"session": session, "seed": cfg.seed})
-            # the block's evaluation sessions can start now, while the next block learns
-            labels = {f"concept-{s.id}": s.label for s in outcome.scores}
-            categories = {f"concept-{s.id}": s.category for s in outcome.scores}
-            block = [(cfg, e, outcome.concepts, labels, categories)
-                     for e in range(session + 1, min(session + cfg.learn_every, cfg.sessions + 1))]
-            if pool is not None:
-                futures += [pool.submit(_evaluate, job) for job in block]
+    with parallel:
+        try:
+            if cfg.memory == "blocks" and pool is not None:
+                results = pool.map(_learn_block_start, [(cfg, s) for s in learning])
             else:
-                jobs += block
-        evals = (f.result() for f in as_completed(futures)) if pool is not None else map(
-            _evaluate, jobs)
-        recognition, per_block = Recognition(), {}
-        partial_over_full = contested = partial_higher = partial_clear = 0
-        for r in evals:
-            recognition.merge(r["tally"])
-            per_block.setdefault(cfg.block_of(r["session"]), Recognition()).merge(r["tally"])
-            partial_over_full += r["partial_over_full"]
-            contested += r["contested"]
-            partial_higher += r["partial_higher"]
-            partial_clear += r["partial_clear"]
-            sim_seconds += r["sim_seconds"]
-            done += 1
-            if progress:
-                _progress(done, total, f"evaluated session {r['session']}", t0)
-    finally:
-        if pool is not None:
-            pool.shutdown()
-        parallel.__exit__(None, None, None)
+                results = _learn_chain(cfg, learning)
+            jobs, futures = [], []
+            for outcome in results:
+                session = outcome.session
+                learned[session] = outcome
+                sim_seconds += outcome.summary["sim_seconds"]
+                done += 1
+                if progress:
+                    _progress(done, total, f"learned in session {session}", t0)
+                if save_concepts_dir is not None:
+                    from smcl.persistence import save_concepts
+
+                    save_concepts(os.path.join(save_concepts_dir, f"session-{session:02d}.npz"),
+                                  outcome.raw_concepts, config=cfg.learner,
+                                  extra={"session": session, "seed": cfg.seed})
+                # the block's evaluation sessions can start now, while the next block learns
+                labels = {f"concept-{s.id}": s.label for s in outcome.scores}
+                categories = {f"concept-{s.id}": s.category for s in outcome.scores}
+                block = [(cfg, e, outcome.concepts, labels, categories)
+                         for e in range(session + 1,
+                                        min(session + cfg.learn_every, cfg.sessions + 1))]
+                if pool is not None:
+                    futures += [pool.submit(_evaluate, job) for job in block]
+                else:
+                    jobs += block
+            evals = (f.result() for f in as_completed(futures)) if pool is not None else map(
+                _evaluate, jobs)
+            recognition, per_block = Recognition(), {}
+            partial_over_full = contested = partial_higher = partial_clear = 0
+            for r in evals:
+                recognition.merge(r["tally"])
+                per_block.setdefault(cfg.block_of(r["session"]), Recognition()).merge(r["tally"])
+                partial_over_full += r["partial_over_full"]
+                contested += r["contested"]
+                partial_higher += r["partial_higher"]
+                partial_clear += r["partial_clear"]
+                sim_seconds += r["sim_seconds"]
+                done += 1
+                if progress:
+                    _progress(done, total, f"evaluated session {r['session']}", t0)
+        finally:
+            if pool is not None:
+                pool.shutdown()
     rows = learning_rows(cfg, learned)
     rec = recognition.as_dict()
     rec["per_block"] = {str(b): t.as_dict()["accuracy"] for b, t in sorted(per_block.items())}

@@ -33,12 +33,10 @@ from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
-import numpy as np
-
 from app.behaviors import Avoid, Wander
 from app.experiment import ExperimentConfig, RecognitionLog, _learn_chain, session_seed
 from app.session import Session
-from smcl.concept_behavior import ConceptBehavior
+from smcl.concept_behavior import ConceptBehavior, distance_of
 
 CAUSES = ("right", "type not learned", "right type idle", "nearer over 1 s", "lost over 2 s",
           "lost over 4 s", "tied to the end")
@@ -92,7 +90,7 @@ class StepLog(RecognitionLog):
         active = []
         for b in self.behaviors:
             if b.activation > self.floor:
-                d1 = float(np.log((1.0 - b.activation) / b.activation))
+                d1 = distance_of(b.activation)
                 active.append(Active(b.name, (d1, b.distance_over(2), b.distance_over(4)),
                                      int(getattr(b.concept, "n", 1))))
         self.rows.append((truth, winner.name, active))

@@ -213,6 +213,14 @@ def activation_of(mean_distance: float) -> float:
     return float(1.0 / (1.0 + np.exp(min(mean_distance, 700.0))))
 
 
+def distance_of(activation: float) -> float:
+    """Return the mean distance ``d`` an activation ``1 / (1 + e^d)`` stands for.
+
+    The inverse of `activation_of`, for ``0 < activation <= 0.5``.
+    """
+    return float(np.log((1.0 - activation) / activation))
+
+
 def recognise(behaviors, floor: float) -> ConceptBehavior | None:
     """Return the concept behavior that recognises what the robot senses now, or None.
 
@@ -265,7 +273,7 @@ def recognise(behaviors, floor: float) -> ConceptBehavior | None:
         return None
     if prior == 0 and not lookback:
         return max(active, key=lambda b: b.activation)  # the first of equals
-    d = [float(np.log((1.0 - b.activation) / b.activation)) for b in active]
+    d = [distance_of(b.activation) for b in active]
     if lookback:
         least = min(d)
         tied = [i for i, x in enumerate(d) if x <= least + tie]
