@@ -159,9 +159,29 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _parse(argv: list[str] | None) -> argparse.Namespace:
+    """Parse `argv`; refuse a single-value option given ``--`` as its value.
+
+    argparse strips a ``--`` value (``--minutes=--``) and stores ``[]`` without calling the
+    option's type, so a float option would arrive as a list; it is refused as argparse refuses
+    any other unparsable value (usage, exit 2).
+    """
+    parser = _parser()
+    args = parser.parse_args(argv)
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    command = sub.choices[args.command]
+    for action in command._actions:
+        if (action.nargs is None and action.type is not None
+                and isinstance(getattr(args, action.dest, None), list)):
+            kind = getattr(action.type, "__name__", repr(action.type))  # argparse's wording
+            command.error(f"argument {'/'.join(action.option_strings)}: invalid {kind} value: "
+                          "'--'")
+    return args
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``smcl`` console script."""
-    args = _parser().parse_args(argv)
+    args = _parse(argv)
     if args.command == "version":
         import smcl
 

@@ -171,6 +171,17 @@ def test_argparse_errors_exit_2_with_usage(capsys):
         assert "usage: smcl" in capsys.readouterr().err
 
 
+def test_a_dash_dash_value_is_refused_like_any_unparsable_one(capsys):
+    """argparse stores ``[]`` for ``--minutes=--`` without calling ``float``: refused instead."""
+    for argv, flag in ((["run", "--headless", "--minutes=--"], "--minutes"),
+                       (["experiment", "--sessions=--"], "--sessions"),
+                       (["learn", "x.csv", "--hz=--"], "--hz")):
+        with pytest.raises(SystemExit) as info:
+            main(argv)
+        assert info.value.code == 2
+        assert f"argument {flag}: invalid" in capsys.readouterr().err
+
+
 def _verify(path):
     done = subprocess.run([rerun_executable(), "rrd", "verify", str(path)], env=rerun_env(),
                           capture_output=True, text=True, timeout=120)
