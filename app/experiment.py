@@ -65,7 +65,7 @@ from smcl.config import LearnerConfig
 from smcl.distance import one_blas_thread
 from smcl.errors import ConfigError
 from smcl.learner import ConceptLearner
-from smcl.subsumption import merge_subsumed
+from smcl.subsumption import find_parts, merge_subsumed
 
 #: The paper's figures, printed beside ours.
 PAPER = {"basic_learned": 4, "extra_per_session": 2 / 5, "partial_per_session": 2.2,
@@ -100,6 +100,17 @@ class ExperimentConfig:
     part_ratio : float or None
         With `merge_partials`: a concept is folded into a longer one only if it is at most this
         share of its length (`smcl.subsumption.find_subsumed`); None (default): any shorter one.
+    defer_parts : bool
+        Before evaluation, find which long-term concepts are *parts* of a longer one, on their
+        exemplars (`smcl.subsumption.find_parts`, no ground truth), and make each part's
+        behavior defer to its whole's (`ConceptBehavior.defer_to`): while the whole is active,
+        the part is never more active than it (ours, aimed at the paper's open problem). False
+        (default): every concept behavior competes on its own, the paper's reading. Measured in
+        docs/experiment.md.
+    containment, defer_length : float
+        With `defer_parts`: `find_parts`'s ``containment`` (how much worse than among its own
+        exemplars a part may fit in its whole's; default 0.7) and ``length_ratio`` (a part is at
+        most this share of its whole's length; default 0.9).
     adapt : bool
         Evaluation sessions run a learner too, disabled (``enabled = False``: detection and
         matching, no discovery or promotion), over a copy of the session's concepts, so that
@@ -126,6 +137,9 @@ class ExperimentConfig:
     memory: str = "lifelong"
     merge_partials: bool = False
     part_ratio: float | None = None
+    defer_parts: bool = False
+    containment: float = 0.7
+    defer_length: float = 0.9
     adapt: bool = False
     corner_steps: int = CORNER_STEPS
     save_dir: str | None = None
@@ -161,6 +175,14 @@ class ExperimentConfig:
                 or not 0 < self.part_ratio <= 1):
             raise ConfigError(
                 f"part_ratio must be a number in (0, 1] or None, got {self.part_ratio!r}")
+        if not isinstance(self.defer_parts, bool):
+            raise ConfigError(f"defer_parts must be True or False, got {self.defer_parts!r}")
+        for name, top in (("containment", None), ("defer_length", 1.0)):
+            v = getattr(self, name)
+            if (isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
+                    or v <= 0 or (top is not None and v > top)):
+                bound = "in (0, 1]" if top is not None else "> 0"
+                raise ConfigError(f"{name} must be a finite number {bound}, got {v!r}")
 
     @property
     def learning_minutes(self) -> float:
@@ -353,6 +375,7 @@ class Learned:
 
     ``raw_*`` are the long-term memory as learned; ``concepts`` / ``scores`` what evaluation uses
     (the same unless ``merge_partials`` folded parts into wholes, listed in ``merged``).
+    ``parts`` maps each concept that defers to a whole (``defer_parts``) to that whole, by id.
     """
 
     session: int
@@ -362,6 +385,7 @@ class Learned:
     raw_scores: list
     merged: dict
     summary: dict
+    parts: dict = field(default_factory=dict)
 
 
 def _outcome(cfg: ExperimentConfig, session: int, learner: ConceptLearner, truth: TruthLog,
@@ -375,12 +399,14 @@ def _outcome(cfg: ExperimentConfig, session: int, learner: ConceptLearner, truth
                                           stretches=lc.match_stretches,
                                           part_ratio=cfg.part_ratio)
     used = score_concepts(concepts, truth, cfg.corner_steps) if merged else scores
-    return Learned(session, concepts, used, raw, scores, merged, summary)
+    parts = (find_parts(concepts, cfg.learner.n_sensors, containment=cfg.containment,
+                        length_ratio=cfg.defer_length) if cfg.defer_parts else {})
+    return Learned(session, concepts, used, raw, scores, merged, summary, parts)
 
 
 def _evaluate(args) -> dict:
     """Run one evaluation session with the given concepts as behaviors; return its tally."""
-    cfg, session, concepts, labels, categories = args
+    cfg, session, concepts, labels, categories, parts = args
     n_s, n_m = cfg.learner.n_sensors, cfg.learner.n_motors
     learner = None
     if cfg.adapt:  # the session's own copy: sessions stay independent of each other
@@ -389,6 +415,9 @@ def _evaluate(args) -> dict:
         learner.load_long_term(concepts)
         learner.enabled = False
     concept_behaviors = [ConceptBehavior(c, n_s, n_m, cfg.behavior) for c in concepts]
+    by_id = {c.id: b for c, b in zip(concepts, concept_behaviors, strict=True)}
+    for part, whole in parts.items():
+        by_id[part].defer_to(by_id[whole])
     wander = Wander()
     log = RecognitionLog(labels, categories, floor=wander.activation,
                         behaviors=concept_behaviors)
@@ -480,7 +509,7 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
                 # the block's evaluation sessions can start now, while the next block learns
                 labels = {f"concept-{s.id}": s.label for s in outcome.scores}
                 categories = {f"concept-{s.id}": s.category for s in outcome.scores}
-                block = [(cfg, e, outcome.concepts, labels, categories)
+                block = [(cfg, e, outcome.concepts, labels, categories, outcome.parts)
                          for e in range(session + 1,
                                         min(session + cfg.learn_every, cfg.sessions + 1))]
                 if pool is not None:
@@ -513,6 +542,8 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
                      "minutes": cfg.minutes, "learn_minutes": cfg.learning_minutes,
                      "seed": cfg.seed, "memory": cfg.memory,
                      "merge_partials": cfg.merge_partials, "part_ratio": cfg.part_ratio,
+                     "defer_parts": cfg.defer_parts, "containment": cfg.containment,
+                     "defer_length": cfg.defer_length,
                      "adapt": cfg.adapt,
                      "horizon": cfg.behavior.horizon,
                      "trigger": cfg.behavior.trigger, "track_length": cfg.behavior.track_length,
@@ -571,6 +602,9 @@ def learning_rows(cfg: ExperimentConfig, learned: dict) -> list[dict]:
             "held": {k: all_cats.count(k) for k in ("basic", "partial", "extra", "duplicate")},
             "met": dict(outcome.summary.get("met", {})),
             "merged": {str(k): v for k, v in sorted(outcome.merged.items())},
+            "parts": {str(k): v for k, v in sorted(outcome.parts.items())},
+            # how the label-free parts line up with the scoring (for the reader)
+            "parts_scored": _parts_scored(outcome),
             "concepts": [
                 {"id": s.id, "label": s.label, "category": s.category, "purity": s.purity,
                  "coverage": s.coverage, "kind": c.kind, "n": c.n, "length": c.length,
@@ -580,6 +614,17 @@ def learning_rows(cfg: ExperimentConfig, learned: dict) -> list[dict]:
         })
         held |= {s.id for s in outcome.raw_scores}
     return rows
+
+
+def _parts_scored(outcome: Learned) -> dict:
+    """Count the deferring concepts the scoring calls partial, and those with another label.
+
+    For the reader: how the label-free parts (`find_parts`) line up with the scoring.
+    """
+    score = {s.id: s for s in outcome.scores}
+    pairs = [(score[p], score[w]) for p, w in outcome.parts.items()]
+    return {"partial": sum(p.category == "partial" for p, _ in pairs),
+            "other_label": sum(p.label != w.label for p, w in pairs)}
 
 
 def _learn_block_start(args) -> Learned:
@@ -612,6 +657,9 @@ def format_table(result: dict) -> str:
         f"{p.get('exemplars')} (margin {p.get('exemplar_margin')}), horizon: {p['horizon']}, "
         f"CMD d_x quantile: {p.get('scale_quantile')}, merge partials: {p['merge_partials']}"
         + (f" (part ratio {p['part_ratio']:g})" if p.get("part_ratio") is not None else "")
+        + f", defer parts: {p.get('defer_parts', False)}"
+        + (f" (containment {p['containment']:g}, length {p['defer_length']:g})"
+           if p.get("defer_parts") else "")
         + ", "
         f"adapt: {p.get('adapt', False)}, grow: {p.get('grow', False)}, "
         f"prior: {p.get('prior', 0)}, lookback: {p.get('lookback', [])} (tie {p.get('tie', 0)}, "
@@ -654,6 +702,11 @@ def format_table(result: dict) -> str:
     for t in TYPES:
         row = conf.get(t, {})
         lines.append(f"{t:>10}" + "".join(f"{row.get(c, 0):>10}" for c in cols))
+    if p.get("defer_parts"):
+        deferring = [f"{len(r.get('parts', {}))} ({r['parts_scored']['partial']}, "
+                     f"{r['parts_scored']['other_label']})" for r in rows]
+        lines.append("\nparts deferring to a whole, per learning session (of them partial by "
+                     "the scoring, with a whole of another label): " + ", ".join(deferring))
     pof = result["partial_over_full"]
     if pof["contested_steps"]:
         lines.append(f"\npartial concept recognised over its full concept in {pof['steps']} of "
@@ -753,6 +806,16 @@ def add_arguments(parser) -> None:
     parser.add_argument("--part-ratio", type=float, default=d.part_ratio, metavar="R",
                         help="with --merge-partials: a concept is folded into a longer one only "
                              "if at most R times its length (default: any shorter)")
+    parser.add_argument("--defer-parts", action=argparse.BooleanOptionalAction,
+                        default=d.defer_parts,
+                        help="a concept found part of a longer one, on their exemplars, defers "
+                             "to it: never more active while the whole is active "
+                             "(smcl.subsumption.find_parts)")
+    parser.add_argument("--containment", type=float, default=d.containment, metavar="C",
+                        help="with --defer-parts: a part fits in its whole's exemplars at most C "
+                             "times worse than among its own")
+    parser.add_argument("--defer-length", type=float, default=d.defer_length, metavar="R",
+                        help="with --defer-parts: a part is at most R times its whole's length")
     parser.add_argument("--adapt", action="store_true",
                         help="evaluation sessions run the learner disabled: matches accommodate "
                              "the concepts (and add exemplars); no discovery or promotion")
@@ -811,6 +874,8 @@ def _config_from_args(args) -> ExperimentConfig:
                             minutes=args.minutes, learn_minutes=args.learn_minutes,
                             seed=args.seed, memory=args.memory,
                             merge_partials=args.merge_partials, part_ratio=args.part_ratio,
+                            defer_parts=args.defer_parts, containment=args.containment,
+                            defer_length=args.defer_length,
                             adapt=args.adapt,
                             corner_steps=args.corner_steps, behavior=behavior,
                             save_dir=args.save_dir,

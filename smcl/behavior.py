@@ -55,6 +55,15 @@ class Behavior:
         """Read the sensors at time `t` (seconds) and update activation and command."""
         raise NotImplementedError
 
+    def settle(self) -> None:
+        """Revise the activation once every enabled behavior has stepped. Default: keep it.
+
+        Called by the arbiter after it has stepped all of them and before it compares them, so
+        that a behavior whose activation depends on another's (a part deferring to its whole,
+        `smcl.concept_behavior.ConceptBehavior.defer_to`) reads that one's activation of this
+        step, whatever their order.
+        """
+
     def executed(self, command: np.ndarray) -> None:
         """Hear which motor command the arbiter sent this step (the winner's). Default: ignore.
 
@@ -88,9 +97,10 @@ class Arbitration:
 class Arbiter:
     """Winner-takes-all action integration over a set of behaviors.
 
-    Every enabled behavior is stepped every control step, in the order given; then the one with the
-    highest activation drives the motors, and every enabled behavior hears which command that was
-    (`Behavior.executed`). Ties go to the behavior listed first, so order the list by priority.
+    Every enabled behavior is stepped every control step, in the order given, then settled
+    (`Behavior.settle`); then the one with the highest activation drives the motors, and every
+    enabled behavior hears which command that was (`Behavior.executed`). Ties go to the behavior
+    listed first, so order the list by priority.
 
     Parameters
     ----------
@@ -127,12 +137,14 @@ class Arbiter:
         ConfigError
             If no behavior is enabled: the robot would have no command at all.
         """
+        enabled = [b for b in self.behaviors if b.enabled]
+        for b in enabled:
+            b.step(sensors, t)
+        for b in enabled:
+            b.settle()
         best: Behavior | None = None
         activations: dict[str, float] = {}
-        for b in self.behaviors:
-            if not b.enabled:
-                continue
-            b.step(sensors, t)
+        for b in enabled:
             activations[b.name] = b.activation
             if best is None or b.activation > best.activation:
                 best = b

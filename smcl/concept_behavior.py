@@ -231,7 +231,8 @@ def recognise(behaviors, floor: float) -> ConceptBehavior | None:
        least are tied; for each ``m`` of the lookback in turn, the tied ones are compared by
        their distance over the last ``m`` track lengths (`ConceptBehavior.distance_over`) and
        those within ``tie`` of the least stay tied. A length that some tied behavior cannot
-       give (no exemplar bank, too few readings) is skipped.
+       give (no exemplar bank, too few readings) is skipped. A part tied with its whole
+       (`ConceptBehavior.defer_to`: never more active than it) leaves the tie to it.
     2. Of those left, the one with the least ``d - λ ln n`` wins: ``n`` its concept's instances
        (``concept.n``; 1 for a concept without a count), ``λ`` the shared ``config.prior``.
        With ``config.tie_break = "share"`` (and a lookback) the one with the largest share of
@@ -240,7 +241,7 @@ def recognise(behaviors, floor: float) -> ConceptBehavior | None:
        ``d - λ ln n`` decides between equal shares.
 
     With ``prior = 0`` and ``lookback = ()`` this is the most active one (the paper's rule); the
-    first in order wins an exact tie.
+    first in order wins an exact tie, but a whole wins it over its part.
 
     Parameters
     ----------
@@ -272,7 +273,8 @@ def recognise(behaviors, floor: float) -> ConceptBehavior | None:
     if not active:
         return None
     if prior == 0 and not lookback:
-        return max(active, key=lambda b: b.activation)  # the first of equals
+        top = max(b.activation for b in active)
+        return _whole_of_equals([b for b in active if b.activation == top])[0]
     d = [distance_of(b.activation) for b in active]
     if lookback:
         least = min(d)
@@ -287,6 +289,8 @@ def recognise(behaviors, floor: float) -> ConceptBehavior | None:
             tied = [i for i, x in zip(tied, longer, strict=True) if x <= least + tie]
     else:
         tied = range(len(active))
+    kept = {id(b) for b in _whole_of_equals([active[i] for i in tied])}
+    tied = [i for i in tied if id(active[i]) in kept]
     if tie_break == "share" and lookback and len(tied) > 1:
         level = min(d) + tie
         share = {i: active[i].share_within(level) for i in tied}
@@ -299,6 +303,15 @@ def recognise(behaviors, floor: float) -> ConceptBehavior | None:
         if score < best_score:
             best, best_score = active[i], score
     return best
+
+
+def _whole_of_equals(tied: list) -> list:
+    """Drop from `tied` every behavior whose whole (`ConceptBehavior.defer_to`) is in it too.
+
+    A whole is at least as active as each of its parts; where they are equal, the whole wins.
+    """
+    present = {id(b) for b in tied}
+    return [b for b in tied if getattr(b, "whole", None) is None or id(b.whole) not in present]
 
 
 class ConceptBehavior(Behavior):
@@ -354,6 +367,8 @@ class ConceptBehavior(Behavior):
         self._window_cache: np.ndarray | None = None
         self._bank = None
         self._newest = None  # the concept's newest exemplar the bank was built with
+        self.whole: ConceptBehavior | None = None  # the behavior this one defers to
+        self.parts: list[ConceptBehavior] = []      # the behaviors that defer to this one
         if self.config.trigger == "track" and self.config.model == "exemplars":
             self._build_bank()
         self.reset()
@@ -371,6 +386,9 @@ class ConceptBehavior(Behavior):
         self._distance_sum = 0.0
         self._steps = 0
         self.activation = 0.0
+        self.raw_activation = 0.0
+        self._raw_command = self.command
+        self.lifted_by: ConceptBehavior | None = None
         self.command = np.zeros(self.n_motors)
         self.replays_started = 0
         self._quiet = 0
@@ -396,8 +414,68 @@ class ConceptBehavior(Behavior):
         self._steps = 0
 
     # ------------------------------------------------------------------ one control step
+    def defer_to(self, whole: ConceptBehavior | None) -> None:
+        """Make this behavior a part of `whole` (None: of none).
+
+        A whole's evidence is its own and its parts' (`settle`): its activation is the largest
+        of its own and its parts' (theirs lifted by their own parts in turn), it proposes the
+        command of the one that gives it, and it looks back (`distance_over`) and counts typical
+        stretches (`share_within`) over all of their exemplars. So a part is never more active
+        than its whole, and `recognise` gives a tie between them to the whole: when a piece of a
+        longer pattern fits what the robot senses, the longer pattern is credited. Which concept
+        is part of which is for the caller to find, without ground truth
+        (`smcl.subsumption.find_parts`).
+
+        Raises
+        ------
+        ConfigError
+            If `whole` is not a concept behavior, is this one or, following wholes from it,
+            leads back to this one. A refused link changes nothing.
+        """
+        if whole is not None:
+            if not isinstance(whole, ConceptBehavior):
+                raise ConfigError(f"{self.name} can defer only to a concept behavior, got "
+                                  f"{type(whole).__name__}")
+            at = whole
+            while at is not None:
+                if at is self:
+                    raise ConfigError(f"{self.name} cannot defer to {whole.name}: the chain of "
+                                      "wholes from it leads back to itself")
+                at = at.whole
+        if self.whole is not None:
+            self.whole.parts.remove(self)
+        self.whole = whole
+        if whole is not None:
+            whole.parts.append(self)
+
+    def settle(self) -> None:
+        """Take the parts' evidence (`defer_to`): the most active of this one and its parts.
+
+        Parts settle first (they may be wholes of their own parts). Computed afresh from this
+        step's own activations, so settling again changes nothing. ``lifted_by`` is the part
+        whose evidence won, None when this behavior's own did.
+        """
+        self.activation, self.command, self.lifted_by = (self.raw_activation,
+                                                         self._raw_command, None)
+        for part in self.parts:
+            if not part.enabled:
+                continue
+            part.settle()
+            if part.activation > self.activation:
+                self.activation, self.command, self.lifted_by = (part.activation, part.command,
+                                                                 part)
+
     def step(self, sensors: np.ndarray, t: float) -> None:
-        """Advance the replay by one sample, or look for a start, and update the activation."""
+        """Advance the replay by one sample, or look for a start, and update the activation.
+
+        ``raw_activation`` keeps this behavior's own activation of this step, before its parts'
+        evidence is taken in (`settle`).
+        """
+        self._step(sensors)
+        self.raw_activation = self.activation
+        self._raw_command = self.command
+
+    def _step(self, sensors: np.ndarray) -> None:
         sensors = check_vector(sensors, self.n_sensors, what="sensor vector")
         if self._bank is not None:
             self._track_exemplars(sensors)
@@ -503,14 +581,16 @@ class ConceptBehavior(Behavior):
         idle, for a behavior without an exemplar bank, before that many readings, and when no
         exemplar holds a stretch that long.
 
+        A whole with parts (`defer_to`) gives the least over its own exemplars and its parts'.
+
         Raises
         ------
         ValueError
             If `m` is not an integer from 1 to the largest of ``config.lookback``.
         """
-        if self._bank is None or self.activation == 0.0:
-            return None
-        return self._bank.nearest_over(m)
+        found = [d for b in self._evidence() if b._bank is not None and b.raw_activation > 0.0
+                 and (d := b._bank.nearest_over(m)) is not None]
+        return min(found) if found else None
 
     def share_within(self, level: float) -> float:
         """Return the share of the exemplars' stretches whose distance now is at most `level`.
@@ -518,11 +598,22 @@ class ConceptBehavior(Behavior):
         Over the valid ``track_length``-long stretches of the exemplar bank (those
         `_ExemplarBank.nearest` may choose), their mean distance to the last readings against
         `level`: how typical of the concept what the robot senses is. 0 while idle and for a
-        behavior without an exemplar bank.
+        behavior without an exemplar bank. A whole with parts (`defer_to`) gives the largest of
+        its own share and its parts': what is typical of a piece of it is typical of it. (Pooling
+        the stretches instead dilutes a part's share with the rest of the whole, and on seed 0
+        gave the corner concept the steady wall following a wall part had held:
+        docs/experiment.md.)
         """
-        if self._bank is None or self.activation == 0.0:
-            return 0.0
-        return self._bank.share(level)
+        return max((b._bank.share(level) for b in self._evidence()
+                    if b._bank is not None and b.raw_activation > 0.0), default=0.0)
+
+    def _evidence(self) -> list[ConceptBehavior]:
+        """Return this behavior and, with `defer_to`, every enabled part below it."""
+        out = [self]
+        for part in self.parts:
+            if part.enabled:
+                out += part._evidence()
+        return out
 
     def _add_distance(self, distance: float) -> None:
         """Count one executed step's distance, forgetting the past at rate 1/H with a horizon."""

@@ -12,6 +12,14 @@ an instance of A into A. `merge_subsumed` then folds every subsumed concept into
 holds it (its occurrences join the container's; its statistics are dropped, since they describe a
 piece) and removes it, so that only whole concepts act as behaviors. Nothing here uses ground
 truth.
+
+The learner's test sees only a concept's statistics on its own dimensions, and the partial
+concepts of the scoring mostly escape it: their dimensions are not the whole's (docs/experiment.md).
+`find_parts` asks the robot's experience instead: concept A is *part* of concept B when B is
+clearly longer and the stretches A's exemplars lived, on every sensor, are found in B's exemplars
+about as closely as in A's own other exemplars. A concept behavior then *defers* to the whole it
+is part of (`smcl.concept_behavior.ConceptBehavior.defer_to`): while the whole is active, the part
+is never more active than it.
 """
 
 from __future__ import annotations
@@ -20,7 +28,9 @@ import copy
 from collections.abc import Sequence
 
 import numpy as np
+from scipy.signal import fftconvolve
 
+from smcl.errors import ConfigError
 from smcl.matching import match_pattern
 
 
@@ -108,3 +118,130 @@ def merge_subsumed(concepts: Sequence, *, n_dims: int, level: float = 0.05,
             container.occurrences = sorted(set(container.occurrences) | set(c.occurrences))
             container.exemplars = [*container.exemplars, *copy.deepcopy(c.exemplars)]
     return [kept[c.id] for c in concepts if c.id in kept], merged
+
+
+def find_parts(concepts: Sequence, n_sensors: int, *, containment: float = 0.7,
+               length_ratio: float = 0.9) -> dict[int, int]:
+    """Return ``{id of a part: id of the whole it is part of}``, judged on the exemplars.
+
+    For each concept A with at least two exemplars, the *core* of each exemplar (its central
+    ``A.length`` samples, the instance without the context kept around it) is slid over the
+    exemplars of every other concept, on the first `n_sensors` columns, and its nearest fit is
+    the least mean point-wise squared distance at any offset (within one exemplar). A's *spread*
+    is the median nearest fit of its cores among A's own other exemplars; its fit in B the median
+    nearest fit among B's. A is part of B when ``B.length >= A.length / length_ratio`` and A's
+    fit in B is at most `containment` times its spread: B's instances hold what A's hold as
+    closely as A's other instances do. Of several such B, the one A fits best (then the
+    longest) is its whole. Nothing here uses ground truth.
+
+    Parameters
+    ----------
+    concepts : sequence of Concept
+        Usually the long-term memory, with ``exemplars`` (``(L_i, D)`` arrays, D >= n_sensors).
+    n_sensors : int
+        How many leading columns of an exemplar are sensors (what is compared).
+    containment : float > 0
+        How much worse than its spread A may fit in B. Default 0.7: B's instances hold A's more
+        closely than A's own do. Chosen on the learning chains of experiment seeds 0-5 (the
+        scoring's labels, evaluation only): of the links found after each learning session, 2
+        of 29 join concepts of different labels at 0.7 (both a wall concept into a corner one),
+        4 of 37 at 0.8, 14 of 60 at 1.0 (docs/experiment.md).
+    length_ratio : float in (0, 1]
+        A part is at most this share of its whole's length (default 0.9: pieces, not two
+        readings of one pattern at nearly one length).
+
+    Raises
+    ------
+    ConfigError
+        If `containment` or `length_ratio` is out of range, or `n_sensors` < 1.
+
+    Notes
+    -----
+    A concept never is its own part, and a whole is strictly longer than its part, so following
+    parts to wholes always ends. Concepts without exemplars (or with one) are never parts; a
+    concept without exemplars is never a whole.
+    """
+    for name, value, top in (("containment", containment, None),
+                             ("length_ratio", length_ratio, 1.0)):
+        if (isinstance(value, bool) or not isinstance(value, (int, float))
+                or not np.isfinite(value) or value <= 0 or (top is not None and value > top)):
+            bound = f"in (0, {top}]" if top is not None else "> 0"
+            raise ConfigError(f"{name} must be a finite number {bound}, got {value!r}")
+    if isinstance(n_sensors, bool) or not isinstance(n_sensors, (int, np.integer)) or n_sensors < 1:
+        raise ConfigError(f"n_sensors must be an integer >= 1, got {n_sensors!r}")
+    banks = {c.id: _series(c.exemplars, n_sensors) for c in concepts if len(c.exemplars)}
+    out: dict[int, int] = {}
+    for part in concepts:
+        if len(part.exemplars) < 2:
+            continue
+        cores = [_core(e, part.length, n_sensors) for e in part.exemplars]
+        own = banks[part.id]
+        spread = _median_fit(cores, own, skip_own=True)
+        if not np.isfinite(spread):
+            continue
+        best = None
+        for whole in concepts:
+            if (whole.id == part.id or whole.id not in banks
+                    or whole.length * length_ratio < part.length):
+                continue
+            fit = _median_fit(cores, banks[whole.id])
+            if fit <= containment * spread:
+                key = (fit, -whole.length, whole.id)
+                if best is None or key < best[0]:
+                    best = (key, whole.id)
+        if best is not None:
+            out[part.id] = best[1]
+    return out
+
+
+def _core(exemplar, length: int, n_sensors: int) -> np.ndarray:
+    """Return the central `length` samples of an exemplar's sensors (all, if it is shorter)."""
+    e = np.asarray(exemplar, dtype=float)[:, :n_sensors]
+    if e.shape[0] <= length:
+        return e
+    start = (e.shape[0] - length) // 2
+    return e[start:start + length]
+
+
+def _series(exemplars, n_sensors: int) -> tuple[np.ndarray, np.ndarray]:
+    """Exemplars' sensors end to end, and the index of each sample's exemplar."""
+    parts = [np.asarray(e, dtype=float)[:, :n_sensors] for e in exemplars]
+    owner = np.concatenate([np.full(p.shape[0], i) for i, p in enumerate(parts)])
+    return np.concatenate(parts), owner
+
+
+def _median_fit(cores, bank, *, skip_own: bool = False) -> float:
+    """Median over `cores` of each one's nearest fit in `bank`; inf if none fits anywhere.
+
+    With `skip_own`, `bank` is the cores' own concept's, and core ``i`` is not fitted within
+    exemplar ``i`` (itself).
+    """
+    series, owner = bank
+    fits = []
+    for i, core in enumerate(cores):
+        d = _fit_profile(core, series)
+        if d.size == 0:
+            continue
+        length = core.shape[0]
+        valid = owner[:d.size] == owner[length - 1:]  # the window lies within one exemplar
+        if skip_own:
+            valid &= owner[:d.size] != i
+        if valid.any():
+            fits.append(float(d[valid].min()))
+    return float(np.median(fits)) if fits else float("inf")
+
+
+def _fit_profile(x: np.ndarray, series: np.ndarray) -> np.ndarray:
+    """Mean point-wise squared distance of `x` (L, S) to every L-long window of `series` (N, S).
+
+    ``|x|^2 + |w|^2 - 2 x.w`` per window, the cross term by one FFT convolution over both axes;
+    empty when the series is shorter than `x`.
+    """
+    length = x.shape[0]
+    if series.shape[0] < length:
+        return np.empty(0)
+    cross = fftconvolve(series, x[::-1, ::-1], mode="valid")[:, 0]
+    energy = np.concatenate([[0.0], np.cumsum(np.einsum("ij,ij->i", series, series))])
+    window = energy[length:] - energy[:-length]
+    d = (np.sum(x * x) + window - 2.0 * cross) / length
+    return np.maximum(d, 0.0)

@@ -67,6 +67,6 @@ def test_the_anatomy_counts_the_protocols_own_recognition():
     labels = {f"concept-{s.id}": s.label for s in learned.scores}
     assert got["labels"][1] == labels
     categories = {f"concept-{s.id}": s.category for s in learned.scores}
-    tally = experiment._evaluate((cfg, 2, learned.concepts, labels, categories))["tally"]
+    tally = experiment._evaluate((cfg, 2, learned.concepts, labels, categories, {}))["tally"]
     assert got["steps"] == tally.samples
     assert got["causes"]["right"] == tally.correct

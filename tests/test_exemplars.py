@@ -346,3 +346,107 @@ def test_with_velocity_the_bank_compares_readings_and_their_change_as_brute_forc
     assert flat.nearest()[1] > plain.nearest()[1]
     with pytest.raises(ConfigError, match="velocity"):
         ConceptBehaviorConfig(velocity=-1.0)
+
+
+# ---------------------------------------------------------------- a part defers to its whole
+def _tracking_pair(whole_noise):
+    """A part and a whole holding the same readings; the whole's exemplar off by `whole_noise`."""
+    t = np.arange(120)
+    lived = np.stack([0.5 + 0.3 * np.sin(t / 9), 0.2 + 0.1 * np.cos(t / 5), 0.1 * np.ones(120),
+                      np.ones(120), 0.5 * np.ones(120)], axis=1)
+    whole_ex = lived.copy()
+    whole_ex[:, :N_S] += whole_noise
+    part = Concept(id=1, center=np.zeros((40, 2)), dims=(0, 3), mu=0.1, sigma=0.01, n=3,
+                   exemplars=[lived[30:90]])
+    whole = Concept(id=2, center=np.zeros((100, 2)), dims=(0, 3), mu=0.1, sigma=0.01, n=3,
+                    exemplars=[whole_ex])
+    return lived[30:90, :N_S], part, whole
+
+
+def _run(behaviors, readings):
+    """Arbiter steps over `behaviors`: (activations, winner, own activations) per reading."""
+    from smcl import Arbiter
+
+    arbiter = Arbiter(behaviors)
+    rows = []
+    for x in readings:
+        arb = arbiter.step(x, 0.0)
+        rows.append((dict(arb.activations), arb.winner,
+                     {b.name: b.raw_activation for b in behaviors}))
+    return rows
+
+
+def test_a_whole_takes_its_parts_evidence_and_is_credited_with_it():
+    readings, part_c, whole_c = _tracking_pair(whole_noise=0.01)
+    part, whole = (ConceptBehavior(c, N_S, N_M) for c in (part_c, whole_c))
+    # on its own the part predicts its own exemplar exactly: it out-activates the whole
+    alone = _run([part, whole], readings)
+    assert all(a["concept-1"] > a["concept-2"] > 0.1 for a, _, _ in alone[25:55])
+    assert all(w == "concept-1" for _, w, _ in alone[25:55])
+    # as a part of the whole (listed first, so it steps before it: the arbiter settles after
+    # every behavior has stepped), the whole is as active as its part
+    part.defer_to(whole)
+    for b in (part, whole):
+        b.reset()
+    together = _run([part, whole], readings)
+    for (acts, _, raw), (_, _, raw_alone) in zip(together[25:55], alone[25:55], strict=True):
+        assert acts["concept-2"] == acts["concept-1"] == raw["concept-1"] == 0.5
+        assert raw["concept-2"] == raw_alone["concept-2"] < 0.5  # its own, kept
+    # ... proposes the part's command, and recognition credits it, by every rule
+    for b in (part, whole):
+        b.reset()
+    _run([part, whole], readings[:45])
+    assert whole.lifted_by is part
+    np.testing.assert_array_equal(whole.command, part.command)
+    for cfg in (ConceptBehaviorConfig(), ConceptBehaviorConfig(lookback=(), prior=0.0),
+                ConceptBehaviorConfig(lookback=())):
+        for b in (part, whole):
+            b.config = cfg
+        assert recognise([part, whole], floor=0.1) is whole
+    # looking back and counting typical stretches take in the part's exemplars
+    assert whole.distance_over(2) == part.distance_over(2)
+    assert whole.share_within(1e-3) == part.share_within(1e-3) > 0
+
+
+def test_a_whole_that_fits_better_than_its_part_keeps_its_own_evidence():
+    readings, part_c, whole_c = _tracking_pair(whole_noise=0.0)
+    part_c.exemplars = [e + 0.05 for e in part_c.exemplars]  # now the part is the one off
+    part, whole = (ConceptBehavior(c, N_S, N_M) for c in (part_c, whole_c))
+    part.defer_to(whole)
+    for acts, winner, raw in _run([part, whole], readings)[25:55]:
+        assert acts["concept-2"] == raw["concept-2"] > acts["concept-1"]
+        assert winner == "concept-2"
+    assert whole.lifted_by is None
+
+
+def test_along_a_chain_no_part_is_more_active_than_the_whole_above_it():
+    readings, part_c, whole_c = _tracking_pair(whole_noise=0.01)
+    _, _, top_c = _tracking_pair(whole_noise=0.02)
+    top_c.id = 3
+    part, whole, top = (ConceptBehavior(c, N_S, N_M) for c in (part_c, whole_c, top_c))
+    part.defer_to(whole)
+    whole.defer_to(top)
+    for acts, _, raw in _run([top, part, whole], readings[:45])[25:]:
+        assert acts["concept-1"] == acts["concept-2"] == acts["concept-3"] == raw["concept-1"]
+        assert raw["concept-1"] > raw["concept-2"] > raw["concept-3"] > 0.1
+    assert top.lifted_by is whole and whole.lifted_by is part
+    # unlinking gives each its own evidence back
+    part.defer_to(None)
+    assert whole.parts == [] and part.whole is None
+    acts, _, raw = _run([top, part, whole], readings[:30])[-1]
+    assert acts["concept-2"] == raw["concept-2"] < acts["concept-1"]
+
+
+def test_deferring_in_a_circle_or_to_another_kind_of_behavior_is_refused():
+    _, part_c, whole_c = _tracking_pair(0.0)
+    a, b = (ConceptBehavior(c, N_S, N_M) for c in (part_c, whole_c))
+    with pytest.raises(ConfigError, match="leads back"):
+        a.defer_to(a)
+    a.defer_to(b)
+    with pytest.raises(ConfigError, match="leads back"):
+        b.defer_to(a)
+    assert b.whole is None and b.parts == [a]  # the refused link changed nothing
+    with pytest.raises(ConfigError, match="concept behavior"):
+        b.defer_to(SimpleNamespace(whole=None))
+    a.defer_to(None)
+    assert a.whole is None and b.parts == []

@@ -252,7 +252,7 @@ def test_adapting_evaluation_sessions_accommodate_a_copy_of_the_concepts(learned
     before = [(c.n, len(c.exemplars)) for c in concepts]
     labels = {f"concept-{s.id}": s.label for s in scores}
     cfg = replace(CFG, minutes=2, adapt=True)
-    out = experiment._evaluate((cfg, 2, concepts, labels, {}))
+    out = experiment._evaluate((cfg, 2, concepts, labels, {}, {}))
     assert out["tally"].samples > 0
     assert [(c.n, len(c.exemplars)) for c in concepts] == before
 
@@ -354,3 +354,52 @@ def test_velocity_flag_reaches_the_behaviors_config():
     assert cfg.behavior.velocity == 3.0
     with pytest.raises(ConfigError, match="velocity"):
         experiment.config_from_args(parser.parse_args(["--velocity", "-1"]))
+
+
+def test_defer_parts_finds_parts_without_truth_and_wires_them_into_evaluation(learned,
+                                                                              monkeypatch):
+    import argparse
+    from dataclasses import replace
+
+    from smcl.subsumption import find_parts
+
+    parser = argparse.ArgumentParser()
+    experiment.add_arguments(parser)
+    assert not experiment.config_from_args(parser.parse_args([])).defer_parts
+    cfg = experiment.config_from_args(parser.parse_args(
+        ["--defer-parts", "--containment", "1.5", "--defer-length", "0.8"]))
+    assert (cfg.defer_parts, cfg.containment, cfg.defer_length) == (True, 1.5, 0.8)
+    for kw in ({"containment": 0}, {"containment": float("inf")}, {"defer_length": 1.1},
+               {"defer_parts": 1}):
+        with pytest.raises(ConfigError, match=next(iter(kw))):
+            ExperimentConfig(**kw)
+    with pytest.raises(ConfigError, match="--containment"):
+        experiment.config_from_args(parser.parse_args(["--containment", "-1"]))
+    learner, truth, summary, scores = learned
+    cfg = replace(CFG, defer_parts=True, containment=1e3, defer_length=1.0)
+    outcome = experiment._outcome(cfg, 1, learner, truth, summary, scores)
+    # the learner's own memory, judged on its exemplars: the same map find_parts gives
+    assert outcome.parts == find_parts(learner.long_term, CFG.learner.n_sensors,
+                                       containment=1e3, length_ratio=1.0)
+    assert outcome.parts, "so loose a containment makes a shorter concept part of a longer"
+    assert experiment._outcome(CFG, 1, learner, truth, summary, scores).parts == {}
+    # evaluation makes each part's behavior defer to its whole's
+    links = []
+    real = experiment.ConceptBehavior
+
+    class Recording(real):
+        def defer_to(self, whole):
+            links.append((self.concept.id, whole.concept.id))
+            super().defer_to(whole)
+
+    monkeypatch.setattr(experiment, "ConceptBehavior", Recording)
+    labels = {f"concept-{s.id}": s.label for s in scores}
+    experiment._evaluate((replace(cfg, minutes=0.1), 2, outcome.concepts, labels, {},
+                          outcome.parts))
+    assert sorted(links) == sorted(outcome.parts.items())
+    # the table and the JSON say which concepts deferred, and how they line up with the scoring
+    (row,) = experiment.learning_rows(cfg, {1: outcome})
+    assert row["parts"] == {str(p): w for p, w in outcome.parts.items()}
+    score = {s.id: s for s in scores}
+    assert row["parts_scored"]["partial"] == sum(score[p].category == "partial"
+                                                 for p in outcome.parts)
