@@ -101,12 +101,12 @@ class ExperimentConfig:
         With `merge_partials`: a concept is folded into a longer one only if it is at most this
         share of its length (`smcl.subsumption.find_subsumed`); None (default): any shorter one.
     defer_parts : bool
-        Before evaluation, find which long-term concepts are *parts* of a longer one, on their
+        Before evaluation, find which long-term concepts are *parts* of longer ones, on their
         exemplars (`smcl.subsumption.find_parts`, no ground truth), and make each part's
-        behavior defer to its whole's (`ConceptBehavior.defer_to`): while the whole is active,
-        the part is never more active than it (ours, aimed at the paper's open problem). False
-        (default): every concept behavior competes on its own, the paper's reading. Measured in
-        docs/experiment.md.
+        behavior defer to its wholes' (`ConceptBehavior.defer_to`): a whole takes its parts'
+        evidence, so a part is never more active than a whole of it (ours, aimed at the paper's
+        open problem). False (default): every concept behavior competes on its own, the paper's
+        reading. Measured in docs/experiment.md.
     containment, defer_length : float
         With `defer_parts`: `find_parts`'s ``containment`` (how much worse than among its own
         exemplars a part may fit in its whole's; default 0.7) and ``length_ratio`` (a part is at
@@ -375,7 +375,7 @@ class Learned:
 
     ``raw_*`` are the long-term memory as learned; ``concepts`` / ``scores`` what evaluation uses
     (the same unless ``merge_partials`` folded parts into wholes, listed in ``merged``).
-    ``parts`` maps each concept that defers to a whole (``defer_parts``) to that whole, by id.
+    ``parts`` maps each concept that defers to wholes (``defer_parts``) to their ids.
     """
 
     session: int
@@ -416,8 +416,8 @@ def _evaluate(args) -> dict:
         learner.enabled = False
     concept_behaviors = [ConceptBehavior(c, n_s, n_m, cfg.behavior) for c in concepts]
     by_id = {c.id: b for c, b in zip(concepts, concept_behaviors, strict=True)}
-    for part, whole in parts.items():
-        by_id[part].defer_to(by_id[whole])
+    for part, wholes in parts.items():
+        by_id[part].defer_to(*(by_id[w] for w in wholes))
     wander = Wander()
     log = RecognitionLog(labels, categories, floor=wander.activation,
                         behaviors=concept_behaviors)
@@ -602,7 +602,7 @@ def learning_rows(cfg: ExperimentConfig, learned: dict) -> list[dict]:
             "held": {k: all_cats.count(k) for k in ("basic", "partial", "extra", "duplicate")},
             "met": dict(outcome.summary.get("met", {})),
             "merged": {str(k): v for k, v in sorted(outcome.merged.items())},
-            "parts": {str(k): v for k, v in sorted(outcome.parts.items())},
+            "parts": {str(k): list(v) for k, v in sorted(outcome.parts.items())},
             # how the label-free parts line up with the scoring (for the reader)
             "parts_scored": _parts_scored(outcome),
             "concepts": [
@@ -622,9 +622,9 @@ def _parts_scored(outcome: Learned) -> dict:
     For the reader: how the label-free parts (`find_parts`) line up with the scoring.
     """
     score = {s.id: s for s in outcome.scores}
-    pairs = [(score[p], score[w]) for p, w in outcome.parts.items()]
-    return {"partial": sum(p.category == "partial" for p, _ in pairs),
-            "other_label": sum(p.label != w.label for p, w in pairs)}
+    return {"partial": sum(score[p].category == "partial" for p in outcome.parts),
+            "other_label": sum(any(score[w].label != score[p].label for w in wholes)
+                               for p, wholes in outcome.parts.items())}
 
 
 def _learn_block_start(args) -> Learned:

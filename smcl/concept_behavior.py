@@ -306,12 +306,12 @@ def recognise(behaviors, floor: float) -> ConceptBehavior | None:
 
 
 def _whole_of_equals(tied: list) -> list:
-    """Drop from `tied` every behavior whose whole (`ConceptBehavior.defer_to`) is in it too.
+    """Drop from `tied` every behavior one of whose wholes (`ConceptBehavior.defer_to`) is in it.
 
     A whole is at least as active as each of its parts; where they are equal, the whole wins.
     """
     present = {id(b) for b in tied}
-    return [b for b in tied if getattr(b, "whole", None) is None or id(b.whole) not in present]
+    return [b for b in tied if not any(id(w) in present for w in getattr(b, "wholes", ()))]
 
 
 class ConceptBehavior(Behavior):
@@ -367,7 +367,7 @@ class ConceptBehavior(Behavior):
         self._window_cache: np.ndarray | None = None
         self._bank = None
         self._newest = None  # the concept's newest exemplar the bank was built with
-        self.whole: ConceptBehavior | None = None  # the behavior this one defers to
+        self.wholes: list[ConceptBehavior] = []     # the behaviors this one defers to
         self.parts: list[ConceptBehavior] = []      # the behaviors that defer to this one
         if self.config.trigger == "track" and self.config.model == "exemplars":
             self._build_bank()
@@ -414,38 +414,41 @@ class ConceptBehavior(Behavior):
         self._steps = 0
 
     # ------------------------------------------------------------------ one control step
-    def defer_to(self, whole: ConceptBehavior | None) -> None:
-        """Make this behavior a part of `whole` (None: of none).
+    def defer_to(self, *wholes: ConceptBehavior) -> None:
+        """Make this behavior a part of each of `wholes` (none: of none), in place of before.
 
         A whole's evidence is its own and its parts' (`settle`): its activation is the largest
         of its own and its parts' (theirs lifted by their own parts in turn), it proposes the
         command of the one that gives it, and it looks back (`distance_over`) and counts typical
         stretches (`share_within`) over all of their exemplars. So a part is never more active
-        than its whole, and `recognise` gives a tie between them to the whole: when a piece of a
-        longer pattern fits what the robot senses, the longer pattern is credited. Which concept
-        is part of which is for the caller to find, without ground truth
-        (`smcl.subsumption.find_parts`).
+        than any of its wholes, and `recognise` gives a tie between them to a whole: when a
+        piece of a longer pattern fits what the robot senses, the longer pattern is credited. A
+        piece may belong to several longer patterns. Which concept is part of which is for the
+        caller to find, without ground truth (`smcl.subsumption.find_parts`).
 
         Raises
         ------
         ConfigError
-            If `whole` is not a concept behavior, is this one or, following wholes from it,
-            leads back to this one. A refused link changes nothing.
+            If a whole is not a concept behavior, is this one or, following wholes from it,
+            leads back to this one. A refused call changes nothing.
         """
-        if whole is not None:
+        for whole in wholes:
             if not isinstance(whole, ConceptBehavior):
                 raise ConfigError(f"{self.name} can defer only to a concept behavior, got "
                                   f"{type(whole).__name__}")
-            at = whole
-            while at is not None:
+            above, seen = [whole], set()
+            while above:
+                at = above.pop()
                 if at is self:
                     raise ConfigError(f"{self.name} cannot defer to {whole.name}: the chain of "
                                       "wholes from it leads back to itself")
-                at = at.whole
-        if self.whole is not None:
-            self.whole.parts.remove(self)
-        self.whole = whole
-        if whole is not None:
+                if id(at) not in seen:
+                    seen.add(id(at))
+                    above += at.wholes
+        for whole in self.wholes:
+            whole.parts.remove(self)
+        self.wholes = list(dict.fromkeys(wholes))
+        for whole in self.wholes:
             whole.parts.append(self)
 
     def settle(self) -> None:

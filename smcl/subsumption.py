@@ -121,8 +121,8 @@ def merge_subsumed(concepts: Sequence, *, n_dims: int, level: float = 0.05,
 
 
 def find_parts(concepts: Sequence, n_sensors: int, *, containment: float = 0.7,
-               length_ratio: float = 0.9) -> dict[int, int]:
-    """Return ``{id of a part: id of the whole it is part of}``, judged on the exemplars.
+               length_ratio: float = 0.9) -> dict[int, tuple[int, ...]]:
+    """Return ``{id of a part: ids of the wholes it is part of}``, judged on the exemplars.
 
     For each concept A with at least two exemplars, the *core* of each exemplar (its central
     ``A.length`` samples, the instance without the context kept around it) is slid over the
@@ -131,8 +131,9 @@ def find_parts(concepts: Sequence, n_sensors: int, *, containment: float = 0.7,
     is the median nearest fit of its cores among A's own other exemplars; its fit in B the median
     nearest fit among B's. A is part of B when ``B.length >= A.length / length_ratio`` and A's
     fit in B is at most `containment` times its spread: B's instances hold what A's hold as
-    closely as A's other instances do. Of several such B, the one A fits best (then the
-    longest) is its whole. Nothing here uses ground truth.
+    closely as A's other instances do. A piece may belong to several longer patterns: every such
+    B is a whole of A, the one A fits best first (then the longest). Nothing here uses ground
+    truth.
 
     Parameters
     ----------
@@ -170,7 +171,7 @@ def find_parts(concepts: Sequence, n_sensors: int, *, containment: float = 0.7,
     if isinstance(n_sensors, bool) or not isinstance(n_sensors, (int, np.integer)) or n_sensors < 1:
         raise ConfigError(f"n_sensors must be an integer >= 1, got {n_sensors!r}")
     banks = {c.id: _series(c.exemplars, n_sensors) for c in concepts if len(c.exemplars)}
-    out: dict[int, int] = {}
+    out: dict[int, tuple[int, ...]] = {}
     for part in concepts:
         if len(part.exemplars) < 2:
             continue
@@ -179,18 +180,16 @@ def find_parts(concepts: Sequence, n_sensors: int, *, containment: float = 0.7,
         spread = _median_fit(cores, own, skip_own=True)
         if not np.isfinite(spread):
             continue
-        best = None
+        wholes = []
         for whole in concepts:
             if (whole.id == part.id or whole.id not in banks
                     or whole.length * length_ratio < part.length):
                 continue
             fit = _median_fit(cores, banks[whole.id])
             if fit <= containment * spread:
-                key = (fit, -whole.length, whole.id)
-                if best is None or key < best[0]:
-                    best = (key, whole.id)
-        if best is not None:
-            out[part.id] = best[1]
+                wholes.append((fit, -whole.length, whole.id))
+        if wholes:
+            out[part.id] = tuple(w[2] for w in sorted(wholes))
     return out
 
 

@@ -431,8 +431,8 @@ def test_along_a_chain_no_part_is_more_active_than_the_whole_above_it():
         assert raw["concept-1"] > raw["concept-2"] > raw["concept-3"] > 0.1
     assert top.lifted_by is whole and whole.lifted_by is part
     # unlinking gives each its own evidence back
-    part.defer_to(None)
-    assert whole.parts == [] and part.whole is None
+    part.defer_to()
+    assert whole.parts == [] and part.wholes == []
     acts, _, raw = _run([top, part, whole], readings[:30])[-1]
     assert acts["concept-2"] == raw["concept-2"] < acts["concept-1"]
 
@@ -445,8 +445,21 @@ def test_deferring_in_a_circle_or_to_another_kind_of_behavior_is_refused():
     a.defer_to(b)
     with pytest.raises(ConfigError, match="leads back"):
         b.defer_to(a)
-    assert b.whole is None and b.parts == [a]  # the refused link changed nothing
+    assert b.wholes == [] and b.parts == [a]  # the refused link changed nothing
     with pytest.raises(ConfigError, match="concept behavior"):
-        b.defer_to(SimpleNamespace(whole=None))
-    a.defer_to(None)
-    assert a.whole is None and b.parts == []
+        b.defer_to(SimpleNamespace(wholes=[]))
+    a.defer_to()
+    assert a.wholes == [] and b.parts == []
+
+
+def test_a_part_of_two_wholes_lifts_both_and_recognition_decides_between_them():
+    readings, part_c, whole_c = _tracking_pair(whole_noise=0.01)
+    _, _, other_c = _tracking_pair(whole_noise=0.02)
+    other_c.id, other_c.n = 3, 30
+    part, whole, other = (ConceptBehavior(c, N_S, N_M) for c in (part_c, whole_c, other_c))
+    part.defer_to(whole, other)
+    assert whole.parts == other.parts == [part]
+    for acts, _, _ in _run([part, whole, other], readings[:45])[25:]:
+        assert acts["concept-1"] == acts["concept-2"] == acts["concept-3"] == 0.5
+    # tied, with the same evidence: the count decides, and the part never recognises
+    assert recognise([part, whole, other], floor=0.1) is other

@@ -388,9 +388,9 @@ def test_defer_parts_finds_parts_without_truth_and_wires_them_into_evaluation(le
     real = experiment.ConceptBehavior
 
     class Recording(real):
-        def defer_to(self, whole):
-            links.append((self.concept.id, whole.concept.id))
-            super().defer_to(whole)
+        def defer_to(self, *wholes):
+            links.append((self.concept.id, tuple(w.concept.id for w in wholes)))
+            super().defer_to(*wholes)
 
     monkeypatch.setattr(experiment, "ConceptBehavior", Recording)
     labels = {f"concept-{s.id}": s.label for s in scores}
@@ -399,7 +399,7 @@ def test_defer_parts_finds_parts_without_truth_and_wires_them_into_evaluation(le
     assert sorted(links) == sorted(outcome.parts.items())
     # the table and the JSON say which concepts deferred, and how they line up with the scoring
     (row,) = experiment.learning_rows(cfg, {1: outcome})
-    assert row["parts"] == {str(p): w for p, w in outcome.parts.items()}
+    assert row["parts"] == {str(p): list(w) for p, w in outcome.parts.items()}
     score = {s.id: s for s in scores}
     assert row["parts_scored"]["partial"] == sum(score[p].category == "partial"
                                                  for p in outcome.parts)

@@ -98,7 +98,7 @@ def test_a_concept_whose_instances_lie_inside_a_longer_ones_is_its_part(memory):
     from smcl.subsumption import find_parts
 
     whole, part, other = memory
-    assert find_parts([whole, part, other], 8) == {2: 1}
+    assert find_parts([whole, part, other], 8) == {2: (1,)}
     # a whole is clearly longer: at 0.3 a 120-sample part needs a whole of 400 or more
     assert find_parts([whole, part, other], 8, length_ratio=0.3) == {}
     # a part fits in its whole at least as well as among its own exemplars only up to noise
@@ -106,12 +106,13 @@ def test_a_concept_whose_instances_lie_inside_a_longer_ones_is_its_part(memory):
     # one exemplar says nothing about how alike a concept's instances are: never a part
     single = with_exemplars(2, 120, part.exemplars[:1])
     assert find_parts([whole, single], 8) == {}
-    # of two wholes, the one the part fits best: a noisier copy of the whole holds it too, less
-    # closely
+    # a piece may belong to several wholes, the one it fits best first: a noisier copy of the
+    # whole holds it too, less closely
     rng = np.random.default_rng(5)
     noisy = with_exemplars(4, 320, [e + rng.normal(0, 0.004, e.shape) for e in whole.exemplars])
-    assert find_parts([noisy, part], 8) == {2: 4}
-    assert find_parts([noisy, whole, part], 8) == {2: 1}
+    assert find_parts([noisy, part], 8) == {2: (4,)}
+    assert find_parts([noisy, whole, part], 8) == {2: (1, 4)}
+    assert find_parts([noisy, whole, part], 8, containment=0.6) == {2: (1,)}
 
 
 def test_finding_parts_refuses_bad_settings(memory):
