@@ -387,9 +387,9 @@ class ConceptBehavior(Behavior):
         self._steps = 0
         self.activation = 0.0
         self.raw_activation = 0.0
+        self.command = np.zeros(self.n_motors)
         self._raw_command = self.command
         self.lifted_by: ConceptBehavior | None = None
-        self.command = np.zeros(self.n_motors)
         self.replays_started = 0
         self._quiet = 0
         if self._bank is not None:
