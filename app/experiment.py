@@ -808,9 +808,9 @@ def add_arguments(parser) -> None:
                              "if at most R times its length (default: any shorter)")
     parser.add_argument("--defer-parts", action=argparse.BooleanOptionalAction,
                         default=d.defer_parts,
-                        help="a concept found part of a longer one, on their exemplars, defers "
-                             "to it: never more active while the whole is active "
-                             "(smcl.subsumption.find_parts)")
+                        help="a concept found part of longer ones, on their exemplars, defers "
+                             "to them: each whole takes its evidence, so the part is never more "
+                             "active than a whole of it (smcl.subsumption.find_parts)")
     parser.add_argument("--containment", type=float, default=d.containment, metavar="C",
                         help="with --defer-parts: a part fits in its whole's exemplars at most C "
                              "times worse than among its own")

@@ -17,9 +17,9 @@ The learner's test sees only a concept's statistics on its own dimensions, and t
 concepts of the scoring mostly escape it: their dimensions are not the whole's (docs/experiment.md).
 `find_parts` asks the robot's experience instead: concept A is *part* of concept B when B is
 clearly longer and the stretches A's exemplars lived, on every sensor, are found in B's exemplars
-about as closely as in A's own other exemplars. A concept behavior then *defers* to the whole it
-is part of (`smcl.concept_behavior.ConceptBehavior.defer_to`): while the whole is active, the part
-is never more active than it.
+about as closely as in A's own other exemplars. A concept behavior then *defers* to the wholes it
+is part of (`smcl.concept_behavior.ConceptBehavior.defer_to`): each whole takes the part's
+evidence, so the part is never more active than a whole of it.
 """
 
 from __future__ import annotations
@@ -28,8 +28,8 @@ import copy
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.signal import fftconvolve
 
+from smcl.distance import sliding_distance
 from smcl.errors import ConfigError
 from smcl.matching import match_pattern
 
@@ -233,14 +233,9 @@ def _median_fit(cores, bank, *, skip_own: bool = False) -> float:
 def _fit_profile(x: np.ndarray, series: np.ndarray) -> np.ndarray:
     """Mean point-wise squared distance of `x` (L, S) to every L-long window of `series` (N, S).
 
-    ``|x|^2 + |w|^2 - 2 x.w`` per window, the cross term by one FFT convolution over both axes;
-    empty when the series is shorter than `x`.
+    `smcl.distance.sliding_distance`, pattern matching's own kernel; empty when the series is
+    shorter than `x` (an exemplar bank too short to hold the core).
     """
-    length = x.shape[0]
-    if series.shape[0] < length:
+    if series.shape[0] < x.shape[0]:
         return np.empty(0)
-    cross = fftconvolve(series, x[::-1, ::-1], mode="valid")[:, 0]
-    energy = np.concatenate([[0.0], np.cumsum(np.einsum("ij,ij->i", series, series))])
-    window = energy[length:] - energy[:-length]
-    d = (np.sum(x * x) + window - 2.0 * cross) / length
-    return np.maximum(d, 0.0)
+    return sliding_distance(series, x)
