@@ -22,7 +22,9 @@ label), and the paper's rule (the most active one) on the same steps, as the bas
 uses the ground truth, for evaluation only; the learner never sees it.
 
 ``python -m bench recognition_anatomy``; ``SMCL_BENCH_SEEDS=0,1,2,3,4`` picks the experiment
-seeds (default 0,1; about 1.5 minutes a seed on an otherwise idle 2-core machine).
+seeds (default 0,1; about 1.5 minutes a seed on an otherwise idle 2-core machine);
+``SMCL_BENCH_DEFER_PARTS=1`` links each block's parts to their wholes as ``smcl experiment
+--defer-parts`` does (`smcl.subsumption.find_parts`, `ConceptBehavior.defer_to`).
 """
 
 from __future__ import annotations
@@ -97,9 +99,12 @@ class StepLog(RecognitionLog):
 
 
 def _evaluate(args):
-    cfg, session, concepts, labels = args
+    cfg, session, concepts, labels, parts = args
     behaviors = [ConceptBehavior(c, cfg.learner.n_sensors, cfg.learner.n_motors, cfg.behavior)
                  for c in concepts]
+    by_id = {c.id: b for c, b in zip(concepts, behaviors, strict=True)}
+    for part, wholes in parts.items():  # as app.experiment._evaluate links them
+        by_id[part].defer_to(*(by_id[w] for w in wholes))
     wander = Wander()
     log = StepLog(labels, wander.activation, behaviors)
     with Session(cfg.world, seed=session_seed(cfg.seed, session),
@@ -120,7 +125,8 @@ def anatomy(cfg: ExperimentConfig, offsets=(2, 6), workers: int = 2) -> dict:
     blocks, jobs = {}, []
     for outcome in _learn_chain(cfg, cfg.learning_sessions):
         blocks[outcome.session] = {f"concept-{s.id}": s.label for s in outcome.scores}
-        jobs += [(cfg, outcome.session + k, outcome.concepts, blocks[outcome.session])
+        jobs += [(cfg, outcome.session + k, outcome.concepts, blocks[outcome.session],
+                  outcome.parts)
                  for k in offsets
                  if outcome.session + k <= min(outcome.session + cfg.learn_every - 1,
                                                cfg.sessions)]
@@ -151,13 +157,15 @@ def anatomy(cfg: ExperimentConfig, offsets=(2, 6), workers: int = 2) -> dict:
 
 def main() -> None:
     seeds = [int(s) for s in os.environ.get("SMCL_BENCH_SEEDS", "0,1").split(",")]
+    defer = os.environ.get("SMCL_BENCH_DEFER_PARTS", "0") not in ("", "0")
     offsets = tuple(int(s) for s in os.environ.get("SMCL_BENCH_EVAL_OFFSETS", "2,6").split(","))
     t0 = time.perf_counter()
     total = {"causes": Counter(), "confusion": Counter(), "steps": 0, "mixed": 0,
              "mixed_right": 0, "mixed_could": 0, "paper_right": 0}
-    print(f"experiment seeds {seeds}, evaluation sessions block + {offsets}, default protocol")
+    print(f"experiment seeds {seeds}, evaluation sessions block + {offsets}, default protocol"
+          + (" with --defer-parts" if defer else ""))
     for seed in seeds:
-        got = anatomy(ExperimentConfig(seed=seed), offsets)
+        got = anatomy(ExperimentConfig(seed=seed, defer_parts=defer), offsets)
         n = got["steps"]
         print(f"  seed {seed}: {n} steps, recognition {100 * got['causes']['right'] / n:.1f} % "
               f"(the paper's rule {100 * got['paper_right'] / n:.1f} %), "

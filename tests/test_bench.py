@@ -70,3 +70,28 @@ def test_the_anatomy_counts_the_protocols_own_recognition():
     tally = experiment._evaluate((cfg, 2, learned.concepts, labels, categories, {}))["tally"]
     assert got["steps"] == tally.samples
     assert got["causes"]["right"] == tally.correct
+
+
+def test_the_anatomy_links_parts_as_the_protocol_does():
+    """With defer_parts, the anatomy's behaviors defer to wholes as `_evaluate`'s do."""
+    from app import experiment
+    from app.experiment import ExperimentConfig
+    from bench.bench_recognition_anatomy import anatomy
+    from smcl import LearnerConfig
+
+    # so loose a containment that the short protocol's few concepts are linked at all
+    cfg = ExperimentConfig(sessions=2, learn_every=2, minutes=4, workers=1, seed=1,
+                           learner=LearnerConfig(l_min=60), defer_parts=True, containment=1e3,
+                           defer_length=1.0)
+    (learned,) = experiment._learn_chain(cfg, cfg.learning_sessions)
+    assert learned.parts, "the test needs at least one part linked to a whole"
+    got = anatomy(cfg, offsets=(1,), workers=1)
+    labels = {f"concept-{s.id}": s.label for s in learned.scores}
+    categories = {f"concept-{s.id}": s.category for s in learned.scores}
+    linked = experiment._evaluate((cfg, 2, learned.concepts, labels, categories, learned.parts))
+    unlinked = experiment._evaluate((cfg, 2, learned.concepts, labels, categories, {}))
+    assert got["steps"] == linked["tally"].samples
+    assert got["causes"]["right"] == linked["tally"].correct
+    # the links changed what was recognised, so matching the linked run is not a coincidence
+    assert (linked["tally"].samples, linked["tally"].correct) != (
+        unlinked["tally"].samples, unlinked["tally"].correct)
