@@ -703,7 +703,9 @@ class _ExemplarBank:
         self._e2 = np.einsum("ij,ij->i", series, series)
         self._n = series.shape[0] - k + 1
         self._invalid = ~valid
+        self._invalid_at = np.flatnonzero(self._invalid)  # few: the exemplars' seams and ends
         self._valid = np.flatnonzero(valid)  # `share` runs at every tied step: index once
+        self._ring = np.arange(k)
         self.position = position
         # for each valid stretch start o: where its exemplar begins in the series (a stretch of
         # m * k samples ending where o's does starts at o - (m - 1) k, which must not lie before)
@@ -757,7 +759,11 @@ class _ExemplarBank:
             change = np.zeros_like(x) if self._last is None else x - self._last
             self._last = x
             x = np.concatenate([x, self.velocity * change])
-        p = self._e2 - 2.0 * (self._e @ x) + float(x @ x)
+        # e2 - 2 e.x + x.x, in place: the same roundings as the expression, one array
+        p = self._e @ x
+        p *= -2.0
+        p += self._e2
+        p += float(x @ x)
         self._p.append(p)
         k, n = self.k, self._n
         self._heads[self._t % k] = p[:k]
@@ -770,8 +776,9 @@ class _ExemplarBank:
         else:
             old = self._p[0]  # P_(t-k)
             d = np.empty(n)
-            d[1:] = self._d[:-1] + p[k:k + n - 1] - old[:n - 1]
-            steps = np.arange(k)  # P_(t-k+1+i)[i]: row (t - k + 1 + i) mod k of the ring
+            np.add(self._d[:-1], p[k:k + n - 1], out=d[1:])  # (D + P_t) - P_(t-k), in place
+            np.subtract(d[1:], old[:n - 1], out=d[1:])
+            steps = self._ring  # P_(t-k+1+i)[i]: row (t - k + 1 + i) mod k of the ring
             d[0] = self._heads[(self._t - k + steps) % k, steps].sum()
             self._d = d
             self._since_refresh += 1
@@ -790,7 +797,8 @@ class _ExemplarBank:
         """
         if self._d is None:
             return None
-        d = np.where(self._invalid, np.inf, self._d)
+        d = self._d.copy()
+        d[self._invalid_at] = np.inf
         row = int(np.argmin(d))
         return row, max(float(d[row]), 0.0) / self.k
 

@@ -40,6 +40,12 @@ def check_vector(x, size: int, *, what: str = "sample"):
     """
     import numpy as np
 
+    if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (size,) and size:
+        # the common case (a float vector of the right length) in two passes: NaN fails the
+        # comparison, inf and huge values exceed it, and all of them take the checks below
+        arr = x.copy()
+        if float(np.abs(arr).max()) <= MAX_ABS:
+            return arr
     try:
         arr = np.asarray(x)
     except Exception as exc:  # ragged lists and the like
