@@ -29,31 +29,14 @@ from smcl.distance import one_blas_thread
 
 def _old_check_vector(x, size: int, *, what: str = "sample"):
     """`smcl.errors.check_vector` before its fast path (every check on every call)."""
-    from smcl.errors import MAX_ABS, InputError
+    from smcl.errors import _checked_vector
 
-    try:
-        arr = np.asarray(x)
-    except Exception as exc:
-        raise InputError(f"{what} could not be read as a numeric array: {exc}") from None
-    if arr.dtype.kind not in "biuf":
-        raise InputError(f"{what} must be numeric, got dtype {arr.dtype}")
-    arr = arr.astype(np.float64, copy=True).reshape(-1) if arr.ndim <= 1 else arr
-    if arr.ndim != 1 or arr.shape[0] != size:
-        raise InputError(f"{what} must have {size} values, got shape {np.shape(x)}")
-    if not np.all(np.isfinite(arr)):
-        raise InputError(f"{what} has non-finite values (NaN or inf)")
-    if arr.size and np.max(np.abs(arr)) > MAX_ABS:
-        raise InputError(f"{what} has a value of magnitude above {MAX_ABS:g}")
-    return arr
+    return _checked_vector(x, size, what)
 
 
 def _old_push(self, x: np.ndarray) -> None:
     """`_ExemplarBank.push` before: a new array per term, the ring's steps made every call."""
-    if self.velocity > 0:
-        x = np.array(x, dtype=float)
-        change = np.zeros_like(x) if self._last is None else x - self._last
-        self._last = x
-        x = np.concatenate([x, self.velocity * change])
+    x = self._sample(x)
     p = self._e2 - 2.0 * (self._e @ x) + float(x @ x)
     self._p.append(p)
     k, n = self.k, self._n

@@ -754,11 +754,7 @@ class _ExemplarBank:
 
     def push(self, x: np.ndarray) -> None:
         """Take one step's sensor readings ``x`` (n_sensors,)."""
-        if self.velocity > 0:
-            x = np.array(x, dtype=float)  # a copy: the caller may reuse its array
-            change = np.zeros_like(x) if self._last is None else x - self._last
-            self._last = x
-            x = np.concatenate([x, self.velocity * change])
+        x = self._sample(x)
         # e2 - 2 e.x + x.x, in place: the same roundings as the expression, one array
         p = self._e @ x
         p *= -2.0
@@ -784,6 +780,15 @@ class _ExemplarBank:
             self._since_refresh += 1
         if self.lookback > 1:
             self._past.append(self._d)
+
+    def _sample(self, x: np.ndarray) -> np.ndarray:
+        """Return the reading as the bank compares it: with its change weighted by `velocity`."""
+        if self.velocity <= 0:
+            return x
+        x = np.array(x, dtype=float)  # a copy: the caller may reuse its array
+        change = np.zeros_like(x) if self._last is None else x - self._last
+        self._last = x
+        return np.concatenate([x, self.velocity * change])
 
     def _exact(self) -> np.ndarray:
         recent = list(self._p)[-self.k:]

@@ -42,10 +42,17 @@ def check_vector(x, size: int, *, what: str = "sample"):
 
     if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (size,) and size:
         # the common case (a float vector of the right length) in two passes: NaN fails the
-        # comparison, inf and huge values exceed it, and all of them take the checks below
+        # comparison, inf and huge values exceed it, and all of them take the full checks
         arr = x.copy()
         if float(np.abs(arr).max()) <= MAX_ABS:
             return arr
+    return _checked_vector(x, size, what)
+
+
+def _checked_vector(x, size: int, what: str):
+    """`check_vector` without its fast path: every check, in turn, with its own message."""
+    import numpy as np
+
     try:
         arr = np.asarray(x)
     except Exception as exc:  # ragged lists and the like
