@@ -561,7 +561,7 @@ class ConceptBehavior(Behavior):
         bank = self._bank
         bank.push(sensors)
         self._history.append(sensors)
-        self._quiet = 0 if np.any(sensors > self.config.silence_level) else self._quiet + 1
+        self._quiet = 0 if (sensors > self.config.silence_level).any() else self._quiet + 1
         found = bank.nearest()
         if found is None or self._quiet >= bank.k:  # nothing in range for k steps: idle
             self._idle()
@@ -804,7 +804,7 @@ class _ExemplarBank:
             return None
         d = self._d.copy()
         d[self._invalid_at] = np.inf
-        row = int(np.argmin(d))
+        row = int(d.argmin())
         return row, max(float(d[row]), 0.0) / self.k
 
     def share(self, level: float) -> float:
