@@ -35,6 +35,7 @@ import json
 import math
 import os
 import sys
+import threading
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -447,14 +448,40 @@ def _one_blas_thread_for_good() -> None:
     one_blas_thread().__enter__()
 
 
-def _progress(done: int, total: int, what: str, t0: float) -> None:
-    width = 30
-    filled = int(width * done / total)
-    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} sessions "
-                     f"{time.perf_counter() - t0:6.1f}s {what:<28}")
-    if done == total:
-        sys.stderr.write("\n")
-    sys.stderr.flush()
+class _Progress:
+    """The protocol's progress bar on stderr, one update per session finished.
+
+    Learning sessions report from the main process; evaluation sessions from the pool's
+    callbacks, as each finishes, while the main process may still be learning (a lock keeps
+    the two apart). On a terminal the bar redraws in place; otherwise (a log, a pipe) every
+    update is a line of its own.
+    """
+
+    WIDTH = 30
+
+    def __init__(self, total: int, t0: float, enabled: bool = True) -> None:
+        self.total, self.t0, self.enabled = total, t0, enabled
+        self.done = 0
+        self._lock = threading.Lock()
+
+    def __call__(self, what: str) -> None:
+        with self._lock:
+            self.done += 1
+            if not self.enabled:
+                return
+            filled = int(self.WIDTH * self.done / self.total)
+            line = (f"[{'#' * filled}{'.' * (self.WIDTH - filled)}] {self.done}/{self.total} "
+                    f"sessions {time.perf_counter() - self.t0:6.1f}s {what:<28}")
+            tty = sys.stderr.isatty()
+            sys.stderr.write(f"\r{line}" if tty else f"{line.rstrip()}\n")
+            if tty and self.done == self.total:
+                sys.stderr.write("\n")
+            sys.stderr.flush()
+
+    def evaluated(self, future) -> None:
+        """Report a finished evaluation session (a `Future` callback; errors surface later)."""
+        if not future.cancelled() and future.exception() is None:
+            self(f"evaluated session {future.result()['session']}")
 
 
 def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concepts_dir=None
@@ -478,7 +505,7 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
         ``paper``, ``sim_seconds``, ``wall_seconds``.
     """
     t0 = time.perf_counter()
-    done, total = 0, cfg.sessions
+    report = _Progress(cfg.sessions, t0, enabled=progress)
     learned: dict[int, Learned] = {}
     sim_seconds = 0.0
     learning = cfg.learning_sessions
@@ -497,9 +524,7 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
                 session = outcome.session
                 learned[session] = outcome
                 sim_seconds += outcome.summary["sim_seconds"]
-                done += 1
-                if progress:
-                    _progress(done, total, f"learned in session {session}", t0)
+                report(f"learned in session {session}")
                 if save_concepts_dir is not None:
                     from smcl.persistence import save_concepts
 
@@ -513,7 +538,9 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
                          for e in range(session + 1,
                                         min(session + cfg.learn_every, cfg.sessions + 1))]
                 if pool is not None:
-                    futures += [pool.submit(_evaluate, job) for job in block]
+                    for job in block:
+                        futures.append(pool.submit(_evaluate, job))
+                        futures[-1].add_done_callback(report.evaluated)
                 else:
                     jobs += block
             evals = (f.result() for f in as_completed(futures)) if pool is not None else map(
@@ -528,9 +555,8 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
                 partial_higher += r["partial_higher"]
                 partial_clear += r["partial_clear"]
                 sim_seconds += r["sim_seconds"]
-                done += 1
-                if progress:
-                    _progress(done, total, f"evaluated session {r['session']}", t0)
+                if pool is None:
+                    report(f"evaluated session {r['session']}")
         finally:
             if pool is not None:
                 pool.shutdown()

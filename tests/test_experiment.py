@@ -206,6 +206,27 @@ def test_learning_sessions_can_run_longer_than_evaluation_sessions():
     assert summary["sim_seconds"] == pytest.approx(90)
 
 
+def test_two_workers_give_the_serial_result_and_report_every_session(capsys):
+    from dataclasses import replace
+
+    # two blocks: learning sessions 1 and 3 (4 minutes), evaluation sessions 2 and 4
+    cfg = replace(CFG, sessions=4, learn_every=2, minutes=1.5, learn_minutes=4)
+    serial = run_experiment(cfg, progress=False)
+    capsys.readouterr()
+    pooled = run_experiment(replace(cfg, workers=2), progress=True)
+    lines = capsys.readouterr().err.splitlines()
+    assert serial["recognition"]["samples"] > 0, "nothing recognised: the comparison is empty"
+    for result in (serial, pooled):
+        result.pop("wall_seconds")
+        result["protocol"].pop("workers")
+    assert pooled == serial
+    # not a terminal: one line per finished session, counted in order, each session once
+    assert [line.split()[1] for line in lines] == [f"{i}/4" for i in range(1, 5)]
+    said = sorted(int(line.split()[-1]) for line in lines)
+    assert said == [1, 2, 3, 4]
+    assert sum("learned in session" in line for line in lines) == 2
+
+
 def test_lifelong_memory_carries_concepts_across_learning_sessions(learned):
     learner, truth, _, _ = copy.deepcopy(learned)
     first = {c.id for c in learner.long_term}
