@@ -579,6 +579,7 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
                      "velocity": cfg.behavior.velocity,
                      "exemplars": cfg.learner.exemplars,
                      "working_memory": cfg.learner.working_memory_size,
+                     "memory_order": cfg.learner.memory_order,
                      "exemplar_margin": cfg.learner.exemplar_margin, "grow": cfg.learner.grow,
                      "corner_steps": cfg.corner_steps, "workers": cfg.workers},
         "learning_sessions": rows,
@@ -691,6 +692,7 @@ def format_table(result: dict) -> str:
         f"prior: {p.get('prior', 0)}, lookback: {p.get('lookback', [])} (tie {p.get('tie', 0)}, "
         f"then {p.get('tie_break', 'count')}), velocity: {p.get('velocity', 0)}, "
         f"working memory: {p.get('working_memory', 10)}, "
+        f"memory order: {p.get('memory_order', 'joint')}, "
         f"corner steps: {p.get('corner_steps', 0)}, seed {p['seed']})",
         "",
         f"{'learning session':>16} {'basic (of 4)':>13} {'extra':>6} {'partial':>8} "
@@ -816,6 +818,11 @@ def add_arguments(parser) -> None:
     parser.add_argument("--working-memory", type=int, default=d.learner.working_memory_size,
                         metavar="N",
                         help="windows the learner's working memory W holds (paper: 10)")
+    parser.add_argument("--memory-order", choices=("joint", "long_first"),
+                        default=d.learner.memory_order,
+                        help="when long- and short-term concepts both match a window: the "
+                             "better of the two (joint), or long-term memory first "
+                             "(long_first, Algorithm 1)")
     parser.add_argument("--horizon", type=int, default=d.behavior.horizon,
                         help="time constant (steps) of a concept behavior's prediction error; "
                              "0 = the paper's mean since the replay started (default 1 with "
@@ -909,7 +916,8 @@ def _config_from_args(args) -> ExperimentConfig:
                                                   exemplars=args.exemplars,
                                                   exemplar_margin=args.exemplar_margin,
                                                   grow=args.grow,
-                                                  working_memory_size=args.working_memory),
+                                                  working_memory_size=args.working_memory,
+                                                  memory_order=args.memory_order),
                             **kwargs)
 
 

@@ -324,7 +324,7 @@ def test_recognition_flags_reach_the_behaviors_config():
         experiment.config_from_args(parser.parse_args(["--lookback", "1"]))
 
 
-def test_working_memory_flag_reaches_the_learner_config():
+def test_working_memory_and_memory_order_flags_reach_the_learner_config():
     import argparse
 
     parser = argparse.ArgumentParser()
@@ -335,6 +335,11 @@ def test_working_memory_flag_reaches_the_learner_config():
     assert paper.working_memory_size == 10
     with pytest.raises(ConfigError, match="^--working-memory must be at least 1"):
         experiment.config_from_args(parser.parse_args(["--working-memory", "0"]))
+    assert default.memory_order == LearnerConfig().memory_order
+    paper = experiment.config_from_args(parser.parse_args(["--memory-order", "long_first"]))
+    assert paper.learner.memory_order == "long_first"
+    with pytest.raises(SystemExit):
+        parser.parse_args(["--memory-order", "short_first"])
 
 
 def test_part_ratio_flag_reaches_the_fold_and_is_validated(learned, monkeypatch):
