@@ -674,7 +674,8 @@ class _ExemplarBank:
 
         D_t[o] = D_(t-1)[o-1] + P_t[o+k-1] - P_(t-k)[o-1],
 
-    so a step costs a few passes over ``E`` instead of ``k`` times as many. With a `velocity`
+    so a step costs a few passes over ``E`` instead of ``k`` times as many, and a reading
+    equal to the one before to the bit (silence, mostly) reuses its ``P``. With a `velocity`
     weight ``w > 0`` every sample is ``[x, w Δx]``, its sensors and their change since the
     sample before (within its exemplar for ``E``, since the last `push` for a reading).
     Stretches that cross from one exemplar into the next, or have no sample after them to
@@ -705,7 +706,10 @@ class _ExemplarBank:
         self._invalid = ~valid
         self._invalid_at = np.flatnonzero(self._invalid)  # few: the exemplars' seams and ends
         self._valid = np.flatnonzero(valid)  # `share` runs at every tied step: index once
-        self._ring = np.arange(k)
+        # P_(t-k+1+i)[i], i < k, lies at row (t - k + 1 + i) mod k of the ring of heads: for
+        # each t mod k the flat indices of those k entries, in the order of i
+        steps = np.arange(k)
+        self._diagonals = [((r + steps) % k) * k + steps for r in range(k)]
         self.position = position
         # for each valid stretch start o: where its exemplar begins in the series (a stretch of
         # m * k samples ending where o's does starts at o - (m - 1) k, which must not lie before)
@@ -747,19 +751,26 @@ class _ExemplarBank:
         self._sums = None  # (step, m, sums) of the last nearest_over
         self._p: deque[np.ndarray] = deque(maxlen=self.k + 1)
         self._heads = np.zeros((self.k, self.k))  # P_t[:k] of the last k steps, ring by t % k
+        self._heads_flat = self._heads.reshape(-1)  # a view
         self._t = 0
         self._d: np.ndarray | None = None
         self._since_refresh = 0
         self._last: np.ndarray | None = None  # the previous reading, for its change
+        self._last_key: bytes | None = None  # the previous sample's bytes, P_t's for reuse
 
     def push(self, x: np.ndarray) -> None:
         """Take one step's sensor readings ``x`` (n_sensors,)."""
         x = self._sample(x)
-        # e2 - 2 e.x + x.x, in place: the same roundings as the expression, one array
-        p = self._e @ x
-        p *= -2.0
-        p += self._e2
-        p += float(x @ x)
+        key = x.tobytes()
+        if key == self._last_key:  # the same reading to the bit (silence): the same distances
+            p = self._p[-1]
+        else:
+            # e2 - 2 e.x + x.x, in place: the same roundings as the expression, one array
+            p = self._e @ x
+            p *= -2.0
+            p += self._e2
+            p += float(x @ x)
+            self._last_key = key
         self._p.append(p)
         k, n = self.k, self._n
         self._heads[self._t % k] = p[:k]
@@ -774,8 +785,7 @@ class _ExemplarBank:
             d = np.empty(n)
             np.add(self._d[:-1], p[k:k + n - 1], out=d[1:])  # (D + P_t) - P_(t-k), in place
             np.subtract(d[1:], old[:n - 1], out=d[1:])
-            steps = self._ring  # P_(t-k+1+i)[i]: row (t - k + 1 + i) mod k of the ring
-            d[0] = self._heads[(self._t - k + steps) % k, steps].sum()
+            d[0] = self._heads_flat.take(self._diagonals[self._t % k]).sum()
             self._d = d
             self._since_refresh += 1
         if self.lookback > 1:

@@ -107,6 +107,34 @@ def test_the_bank_finds_the_stretch_a_brute_force_search_finds():
             assert (j, o) == (1, 24) and d < 1e-12
 
 
+def test_a_repeated_reading_reuses_its_distances_to_the_bit():
+    rng = np.random.default_rng(11)
+    exemplars = [rng.random((50 + 9 * i, N_S + N_M)) for i in range(3)]
+    exemplars[0][5:25, :N_S] = 0.0  # silence in an exemplar, as the robot's have
+    k = 6
+    reusing = _ExemplarBank.of(exemplars, N_S, N_M, k, lookback=2)
+    fresh = _ExemplarBank.of(exemplars, N_S, N_M, k, lookback=2)
+    readings = rng.random((160, N_S))
+    readings[20:50] = 0.0  # silence
+    readings[70:90] = readings[69]  # one reading held
+    readings[120:125] = 0.0  # silence again, then a reset inside it
+    reused = 0
+    for t, x in enumerate(readings):
+        if t == 122:
+            reusing.reset()
+            fresh.reset()
+        before = reusing._p[-1] if reusing._p else None
+        reusing.push(x.copy())
+        reused += reusing._p[-1] is before
+        fresh._last_key = None  # never reuse: every step computes its distances
+        fresh.push(x)
+        assert reusing.nearest() == fresh.nearest()
+        assert reusing.nearest_over(2) == fresh.nearest_over(2)
+        if reusing._d is not None:
+            np.testing.assert_array_equal(reusing._d, fresh._d)
+    assert reused == 29 + 20 + 3  # the repeats (21-49, 70-89, 121, 123-124), none across the reset
+
+
 def test_a_behavior_recognises_an_instance_its_mean_does_not_resemble():
     t = np.arange(120)
     # two instances of one concept met at different distances: their mean is neither
