@@ -576,6 +576,7 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
                      "scale_quantile": cfg.learner.scale_quantile, "model": cfg.behavior.model,
                      "prior": cfg.behavior.prior, "lookback": list(cfg.behavior.lookback),
                      "tie": cfg.behavior.tie, "tie_break": cfg.behavior.tie_break,
+                     "share_margin": cfg.behavior.share_margin,
                      "velocity": cfg.behavior.velocity,
                      "exemplars": cfg.learner.exemplars,
                      "working_memory": cfg.learner.working_memory_size,
@@ -690,7 +691,10 @@ def format_table(result: dict) -> str:
         + ", "
         f"adapt: {p.get('adapt', False)}, grow: {p.get('grow', False)}, "
         f"prior: {p.get('prior', 0)}, lookback: {p.get('lookback', [])} (tie {p.get('tie', 0)}, "
-        f"then {p.get('tie_break', 'count')}), velocity: {p.get('velocity', 0)}, "
+        f"then {p.get('tie_break', 'count')}"
+        + (f" past {p['share_margin']} samples of context"
+           if p.get("share_margin") and p.get("tie_break") == "share" else "")
+        + f"), velocity: {p.get('velocity', 0)}, "
         f"working memory: {p.get('working_memory', 10)}, "
         f"memory order: {p.get('memory_order', 'joint')}, "
         f"corner steps: {p.get('corner_steps', 0)}, seed {p['seed']})",
@@ -802,6 +806,10 @@ def add_arguments(parser) -> None:
                         help="recognition among concepts still tied after the lookback: the one "
                              "whose exemplars hold most stretches like the last second (share, "
                              "default), or the one met most often (count, the rule before)")
+    parser.add_argument("--share-margin", type=int, default=d.behavior.share_margin,
+                        metavar="N",
+                        help="the share tie-break counts only stretches at least N samples from "
+                             "their exemplar's ends: the instance, not its context (0 = all)")
     parser.add_argument("--velocity", type=float, default=d.behavior.velocity, metavar="W",
                         help="tracking on exemplars compares each sample's change as well as "
                              "its readings, weighted W (0 = readings alone)")
@@ -902,7 +910,8 @@ def _config_from_args(args) -> ExperimentConfig:
     behavior = ConceptBehaviorConfig(trigger=args.trigger, horizon=args.horizon or None,
                                      track_length=args.track_length, model=args.model,
                                      prior=args.prior, lookback=args.lookback, tie=args.tie,
-                                     tie_break=args.tie_break, velocity=args.velocity)
+                                     tie_break=args.tie_break,
+                                     share_margin=args.share_margin, velocity=args.velocity)
     return ExperimentConfig(sessions=args.sessions, learn_every=args.learn_every,
                             minutes=args.minutes, learn_minutes=args.learn_minutes,
                             seed=args.seed, memory=args.memory,

@@ -138,6 +138,12 @@ class ConceptBehaviorConfig:
         experiment seeds 0-7 (docs/experiment.md): 82.4 % against 81.3 %, 80.4 % against 78.8 %
         on seeds 5-7, which chose nothing; a partial concept wins more of the ties with its
         full one.
+    share_margin : int
+        With ``tie_break="share"``: the share counts only the stretches at least this many
+        samples from either end of their exemplar (ours), so that it is taken over the
+        instance the concept was matched on, not over the context kept around it
+        (``LearnerConfig.exemplar_margin``, 50 samples each side). 0 (default): every stretch
+        the tracking may choose. Measured: docs/experiment.md.
     velocity : float
         ``w`` (ours): with ``model="exemplars"``, each sample of a stretch is compared on its
         sensors and on their change since the sample before, weighted by ``w`` (a reading
@@ -171,6 +177,7 @@ class ConceptBehaviorConfig:
     lookback: tuple[int, ...] = (2, 4)
     tie: float = 1e-3
     tie_break: str = "share"
+    share_margin: int = 0
     velocity: float = 0.0
 
     def __post_init__(self) -> None:
@@ -196,6 +203,9 @@ class ConceptBehaviorConfig:
         object.__setattr__(self, "lookback", tuple(int(m) for m in lookback))
         if isinstance(self.tie, bool) or isinstance(self.prior, bool):
             raise ConfigError(f"tie and prior must be numbers, got {self.tie!r}, {self.prior!r}")
+        if (isinstance(self.share_margin, bool) or not isinstance(self.share_margin, int)
+                or self.share_margin < 0):
+            raise ConfigError(f"share_margin must be an integer >= 0, got {self.share_margin!r}")
         if isinstance(self.velocity, bool) or not isinstance(self.velocity, (int, float)):
             raise ConfigError(f"velocity must be a number, got {self.velocity!r}")
         for name in ("start_tolerance", "silence_level", "abort_distance", "prior", "tie",
@@ -541,7 +551,8 @@ class ConceptBehavior(Behavior):
         self._bank = _ExemplarBank.of(exemplars, self.n_sensors, self.n_motors,
                                       self.config.track_length,
                                       lookback=max(self.config.lookback, default=1),
-                                      velocity=self.config.velocity)
+                                      velocity=self.config.velocity,
+                                      share_margin=self.config.share_margin)
         self._newest = exemplars[-1] if exemplars else None
 
     def _refresh_bank(self) -> None:
@@ -696,7 +707,7 @@ class _ExemplarBank:
     REFRESH = 1000
 
     def __init__(self, series, motors, valid, position, k, lookback: int = 1,
-                 velocity: float = 0.0):
+                 velocity: float = 0.0, shared: np.ndarray | None = None):
         self.k = k
         self.lookback = lookback
         self.velocity = float(velocity)
@@ -705,7 +716,9 @@ class _ExemplarBank:
         self._n = series.shape[0] - k + 1
         self._invalid = ~valid
         self._invalid_at = np.flatnonzero(self._invalid)  # few: the exemplars' seams and ends
-        self._valid = np.flatnonzero(valid)  # `share` runs at every tied step: index once
+        self._valid = np.flatnonzero(valid)
+        # the stretches `share` counts (`share` runs at every tied step: index once)
+        self._shared = self._valid if shared is None else np.flatnonzero(shared & valid)
         # P_(t-k+1+i)[i], i < k, lies at row (t - k + 1 + i) mod k of the ring of heads: for
         # each t mod k the flat indices of those k entries, in the order of i
         steps = np.arange(k)
@@ -720,11 +733,13 @@ class _ExemplarBank:
 
     @classmethod
     def of(cls, exemplars, n_sensors: int, n_motors: int, k: int, lookback: int = 1,
-           velocity: float = 0.0) -> _ExemplarBank | None:
+           velocity: float = 0.0, share_margin: int = 0) -> _ExemplarBank | None:
         """Build the bank of `exemplars` ((L_i, n_sensors + n_motors) arrays); None if none fits.
 
         `lookback`: the longest stretch, in multiples of ``k``, that `nearest_over` is asked for;
-        `velocity`: the weight of each sample's change (`ConceptBehaviorConfig.velocity`).
+        `velocity`: the weight of each sample's change (`ConceptBehaviorConfig.velocity`);
+        `share_margin`: `share` counts only stretches at least that many samples from either
+        end of their exemplar (`ConceptBehaviorConfig.share_margin`).
         """
         usable = [np.asarray(e, dtype=float) for e in exemplars]
         usable = [e for e in usable if e.ndim == 2 and e.shape[1] == n_sensors + n_motors
@@ -735,14 +750,18 @@ class _ExemplarBank:
             [_with_velocity(e[:, :n_sensors], velocity) for e in usable]))
         motors = np.concatenate([e[:, n_sensors:] for e in usable])
         valid = np.zeros(series.shape[0] - k + 1, dtype=bool)
+        shared = np.zeros(series.shape[0] - k + 1, dtype=bool)
         position = np.zeros(series.shape[0] - k + 1, dtype=np.intp)
         begin = 0
         for e in usable:
             starts = np.arange(e.shape[0] - k)  # stretches followed by a sample to replay
             valid[begin + starts] = True
             position[begin + starts] = starts + k
+            inner = starts[(starts >= share_margin) & (starts + k <= e.shape[0] - share_margin)]
+            shared[begin + inner] = True
             begin += e.shape[0]
-        return cls(series, motors, valid, position, k, lookback, velocity)
+        return cls(series, motors, valid, position, k, lookback, velocity,
+                   shared=None if share_margin == 0 else shared)
 
     def reset(self) -> None:
         """Forget the readings seen so far."""
@@ -818,13 +837,14 @@ class _ExemplarBank:
         return row, max(float(d[row]), 0.0) / self.k
 
     def share(self, level: float) -> float:
-        """Return the share of valid stretches with a mean distance of at most `level`.
+        """Return the share of counted stretches with a mean distance of at most `level`.
 
-        0 before ``k`` readings.
+        The counted stretches are the valid ones, or with a ``share_margin`` (`of`) those of them
+        that far from their exemplar's ends. 0 before ``k`` readings and when none is counted.
         """
-        if self._d is None or not self._valid.size:
+        if self._d is None or not self._shared.size:
             return 0.0
-        return float(np.mean(self._d[self._valid] / self.k <= level))
+        return float(np.mean(self._d[self._shared] / self.k <= level))
 
     def _closed(self, m: int) -> np.ndarray:
         """Return the starts ``o`` of stretches that cannot grow back to ``m k`` in their exemplar.

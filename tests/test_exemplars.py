@@ -337,6 +337,68 @@ def test_the_share_tie_break_gives_a_state_to_the_concept_that_lives_in_it():
         ConceptBehaviorConfig(tie_break="vote")
 
 
+def test_a_share_margin_takes_the_share_over_the_instance_not_its_context():
+    """The context kept around an instance (silence before a wall, more following around a
+    corner) weighs in the share unless `share_margin` leaves it out.
+
+    Both concepts hold steady following to the last bit. The wall concept's instance is all
+    following, its context silence; the corner concept's instance turns in its middle and its
+    context is following. Over every stretch the corner one holds the larger share of
+    following; over their instances the wall one does.
+    """
+    steady = np.array([0.3, 0.0, 0.0, 1.0, 1.0])
+    silence = np.array([0.0, 0.0, 0.0, 1.0, 1.0])
+    wall_ex = np.vstack([np.tile(silence, (50, 1)), np.tile(steady, (150, 1)),
+                         np.tile(silence, (50, 1))])
+    corner_ex = np.tile(steady, (260, 1))
+    corner_ex[110:150, 1] = 0.8  # the front sensor sees the next wall
+    wall = Concept(id=1, center=np.zeros((150, 2)), dims=(0, 3), mu=0.1, sigma=0.01, n=5)
+    corner = Concept(id=2, center=np.zeros((160, 2)), dims=(0, 3), mu=0.1, sigma=0.01, n=5)
+    wall.add_exemplar(wall_ex, limit=4)
+    corner.add_exemplar(corner_ex, limit=4)
+    shares, winners = {}, {}
+    for margin in (0, 50):
+        config = ConceptBehaviorConfig(share_margin=margin)
+        bs = [ConceptBehavior(c, N_S, N_M, config) for c in (wall, corner)]
+        for _ in range(100):
+            for b in bs:
+                b.step(steady[:N_S], 0.0)
+        assert [b.activation for b in bs] == [0.5, 0.5]
+        shares[margin] = [b.share_within(1e-3) for b in bs]
+        winners[margin] = recognise(bs, floor=0.1).concept.id
+    # k = 20: the wall's stretches starting at 50..180 are all following, of 230 (all 131 of
+    # those inside the margin); the corner's avoid its turn at 0..90 and 150..239 of 240
+    assert shares[0] == pytest.approx([131 / 230, 181 / 240])
+    assert shares[50] == pytest.approx([1.0, 82 / 141])
+    assert winners == {0: 2, 50: 1}
+    for bad in (-1, 2.5, True):
+        with pytest.raises(ConfigError, match="share_margin"):
+            ConceptBehaviorConfig(share_margin=bad)
+
+
+def test_the_share_inside_a_margin_is_the_brute_force_count():
+    rng = np.random.default_rng(7)
+    k, margin, level = 20, 15, 0.05
+    exemplars = [rng.random((n, N_S + N_M)) * 0.3 for n in (90, 40, 140)]
+    bank = _ExemplarBank.of(exemplars, N_S, N_M, k, share_margin=margin)
+    readings = rng.random((60, N_S)) * 0.3
+    for x in readings:
+        bank.push(x)
+    last = readings[-k:]
+    hits = total = 0
+    for e in exemplars:
+        for o in range(margin, e.shape[0] - k - margin + 1):
+            if o + k >= e.shape[0]:  # no sample after it to replay: never chosen
+                continue
+            total += 1
+            hits += np.mean(np.sum((e[o:o + k, :N_S] - last) ** 2, axis=1)) <= level
+    assert total > 0 and bank.share(level) == pytest.approx(hits / total)
+    plain = _ExemplarBank.of(exemplars, N_S, N_M, k)
+    for x in readings:
+        plain.push(x)
+    assert plain.share(level) != bank.share(level)
+
+
 def test_with_velocity_the_bank_compares_readings_and_their_change_as_brute_force_does():
     rng = np.random.default_rng(11)
     exemplars = [rng.random((35 + 9 * i, N_S + N_M)) for i in range(3)]

@@ -87,6 +87,11 @@ def test_short_protocol_learns_labelled_concepts_and_scores_recognition(learned,
     assert protocol["sessions"] == 2 and protocol["velocity"] == CFG.behavior.velocity
     assert protocol["part_ratio"] is None
     assert "recognition accuracy" in experiment.format_table(result)
+    assert protocol["share_margin"] == CFG.behavior.share_margin == 0
+    assert "samples of context" not in experiment.format_table(result)
+    margin = copy.deepcopy(result)
+    margin["protocol"]["share_margin"] = 50
+    assert "then share past 50 samples of context)" in experiment.format_table(margin)
     # what the session met, from its ground truth: its interactions per type
     met = interactions(learned[1].kinds, learned[1].things, learned[1].in_range,
                        corner_steps=CFG.corner_steps)
@@ -340,6 +345,21 @@ def test_working_memory_and_memory_order_flags_reach_the_learner_config():
     assert paper.learner.memory_order == "long_first"
     with pytest.raises(SystemExit):
         parser.parse_args(["--memory-order", "short_first"])
+
+
+def test_share_margin_flag_reaches_the_behavior_config():
+    import argparse
+
+    parser = argparse.ArgumentParser()
+    experiment.add_arguments(parser)
+    from smcl.concept_behavior import ConceptBehaviorConfig
+
+    default = experiment.config_from_args(parser.parse_args([])).behavior
+    assert default.share_margin == ConceptBehaviorConfig().share_margin
+    cfg = experiment.config_from_args(parser.parse_args(["--share-margin", "50"]))
+    assert cfg.behavior.share_margin == 50
+    with pytest.raises(ConfigError, match="^--share-margin must be an integer >= 0"):
+        experiment.config_from_args(parser.parse_args(["--share-margin", "-1"]))
 
 
 def test_part_ratio_flag_reaches_the_fold_and_is_validated(learned, monkeypatch):
