@@ -142,8 +142,11 @@ class ConceptBehaviorConfig:
         With ``tie_break="share"``: the share counts only the stretches at least this many
         samples from either end of their exemplar (ours), so that it is taken over the
         instance the concept was matched on, not over the context kept around it
-        (``LearnerConfig.exemplar_margin``, 50 samples each side). 0 (default): every stretch
-        the tracking may choose. Measured: docs/experiment.md.
+        (``LearnerConfig.exemplar_margin``, 50 samples each side). The context differs by type
+        (a wall encounter mostly begins from silence, a corner passage from more following),
+        and counted in the share it gave the corner concepts steady wall following. Default
+        50 (since session 14); 0, every stretch the tracking may choose, is the rule before.
+        Tracking and the lookback use every stretch either way. Measured: docs/experiment.md.
     velocity : float
         ``w`` (ours): with ``model="exemplars"``, each sample of a stretch is compared on its
         sensors and on their change since the sample before, weighted by ``w`` (a reading
@@ -177,7 +180,7 @@ class ConceptBehaviorConfig:
     lookback: tuple[int, ...] = (2, 4)
     tie: float = 1e-3
     tie_break: str = "share"
-    share_margin: int = 0
+    share_margin: int = 50
     velocity: float = 0.0
 
     def __post_init__(self) -> None:

@@ -322,7 +322,7 @@ def test_the_share_tie_break_gives_a_state_to_the_concept_that_lives_in_it():
         c.add_exemplar(e, limit=4)
     winners = {}
     for tie_break in ("count", "share"):
-        config = ConceptBehaviorConfig(tie_break=tie_break)
+        config = ConceptBehaviorConfig(tie_break=tie_break, share_margin=0)
         bs = [ConceptBehavior(c, N_S, N_M, config) for c in (wall, corner)]
         for _ in range(100):
             for b in bs:
@@ -468,7 +468,9 @@ def _run(behaviors, readings):
 
 def test_a_whole_takes_its_parts_evidence_and_is_credited_with_it():
     readings, part_c, whole_c = _tracking_pair(whole_noise=0.01)
-    part, whole = (ConceptBehavior(c, N_S, N_M) for c in (part_c, whole_c))
+    # these exemplars are instances without context: the share counts all of their stretches
+    plain = ConceptBehaviorConfig(share_margin=0)
+    part, whole = (ConceptBehavior(c, N_S, N_M, plain) for c in (part_c, whole_c))
     # on its own the part predicts its own exemplar exactly: it out-activates the whole
     alone = _run([part, whole], readings)
     assert all(a["concept-1"] > a["concept-2"] > 0.1 for a, _, _ in alone[25:55])

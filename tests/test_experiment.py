@@ -87,11 +87,11 @@ def test_short_protocol_learns_labelled_concepts_and_scores_recognition(learned,
     assert protocol["sessions"] == 2 and protocol["velocity"] == CFG.behavior.velocity
     assert protocol["part_ratio"] is None
     assert "recognition accuracy" in experiment.format_table(result)
-    assert protocol["share_margin"] == CFG.behavior.share_margin == 0
-    assert "samples of context" not in experiment.format_table(result)
-    margin = copy.deepcopy(result)
-    margin["protocol"]["share_margin"] = 50
-    assert "then share past 50 samples of context)" in experiment.format_table(margin)
+    assert protocol["share_margin"] == CFG.behavior.share_margin == 50
+    assert "then share past 50 samples of context)" in experiment.format_table(result)
+    plain = copy.deepcopy(result)
+    plain["protocol"]["share_margin"] = 0
+    assert "samples of context" not in experiment.format_table(plain)
     # what the session met, from its ground truth: its interactions per type
     met = interactions(learned[1].kinds, learned[1].things, learned[1].in_range,
                        corner_steps=CFG.corner_steps)
