@@ -142,9 +142,11 @@ class ConceptBehaviorConfig:
         With ``tie_break="share"``: the share counts only the stretches at least this many
         samples from either end of their exemplar (ours), so that it is taken over the
         instance the concept was matched on, not over the context kept around it
-        (``LearnerConfig.exemplar_margin``, 50 samples each side). The context differs by type
-        (a wall encounter mostly begins from silence, a corner passage from more following),
-        and counted in the share it gave the corner concepts steady wall following. Default
+        (``LearnerConfig.exemplar_margin``, 50 samples each side). The context (silence, the
+        approach, the leaving) is much alike across types and dilutes every concept's share
+        with stretches that say nothing of the type; over the instance a wall concept's share
+        of steady following stands clearer above a corner concept's, whose instance holds its
+        turn. Default
         50 (since session 14); 0, every stretch the tracking may choose, is the rule before.
         Tracking and the lookback use every stretch either way. Measured: docs/experiment.md.
     velocity : float

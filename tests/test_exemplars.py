@@ -338,12 +338,12 @@ def test_the_share_tie_break_gives_a_state_to_the_concept_that_lives_in_it():
 
 
 def test_a_share_margin_takes_the_share_over_the_instance_not_its_context():
-    """The context kept around an instance (silence before a wall, more following around a
-    corner) weighs in the share unless `share_margin` leaves it out.
+    """The context kept around an instance weighs in the share unless `share_margin` leaves
+    it out.
 
-    Both concepts hold steady following to the last bit. The wall concept's instance is all
-    following, its context silence; the corner concept's instance turns in its middle and its
-    context is following. Over every stretch the corner one holds the larger share of
+    Both concepts hold steady following to the last bit. Here the wall concept's instance is
+    all following and its context silence; the corner concept's instance turns in its middle
+    and its context is following. Over every stretch the corner one holds the larger share of
     following; over their instances the wall one does.
     """
     steady = np.array([0.3, 0.0, 0.0, 1.0, 1.0])
