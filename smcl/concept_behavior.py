@@ -273,17 +273,18 @@ def recognise(behaviors, floor: float) -> ConceptBehavior | None:
     Raises
     ------
     ConfigError
-        If the behaviors' priors, lookbacks or ties differ: their scores are then not on one
-        scale.
+        If the behaviors' priors, lookbacks, ties, tie-breaks or share margins differ: their
+        scores are then not on one scale.
     """
     behaviors = list(behaviors)
     rules = {(b.config.prior, tuple(getattr(b.config, "lookback", ())),
-              getattr(b.config, "tie", 0.0), getattr(b.config, "tie_break", "count"))
+              getattr(b.config, "tie", 0.0), getattr(b.config, "tie_break", "count"),
+              getattr(b.config, "share_margin", 0))
              for b in behaviors}
     if len(rules) > 1:
         raise ConfigError("the concept behaviors given to recognise must share one prior, "
-                          f"lookback, tie and tie_break, got {sorted(rules)}")
-    prior, lookback, tie, tie_break = rules.pop() if rules else (0.0, (), 0.0, "count")
+                          f"lookback, tie, tie_break and share_margin, got {sorted(rules)}")
+    prior, lookback, tie, tie_break, _ = rules.pop() if rules else (0.0, (), 0.0, "count", 0)
     active = [b for b in behaviors if b.activation > floor]
     if not active:
         return None

@@ -123,11 +123,11 @@ def test_recognise_looks_back_on_near_ties_only():
 
     With ``tie_break="count"`` (the default before): the prior alone after the lookback.
     """
-    def stub(cid, d, n, over=None, tie=1e-3):
+    def stub(cid, d, n, over=None, tie=1e-3, share_margin=50):
         over = over or {}
+        config = ConceptBehaviorConfig(tie=tie, tie_break="count", share_margin=share_margin)
         return SimpleNamespace(activation=activation_of(d), concept=SimpleNamespace(id=cid, n=n),
-                               config=ConceptBehaviorConfig(tie=tie, tie_break="count"),
-                               distance_over=lambda m: over.get(m))
+                               config=config, distance_over=lambda m: over.get(m))
 
     # tied at 1 s (the common one a little nearer, so the prior alone would take it); the rare
     # one is nearer over 2 s
@@ -147,6 +147,8 @@ def test_recognise_looks_back_on_near_ties_only():
     assert recognise([a, b], floor=0.1) is b
     with pytest.raises(ConfigError, match="share one prior"):
         recognise([stub(1, 0.0, 1), stub(2, 0.0, 1, tie=1e-9)], floor=0.1)
+    with pytest.raises(ConfigError, match="share_margin"):  # shares over other stretches
+        recognise([stub(1, 0.0, 1), stub(2, 0.0, 1, share_margin=0)], floor=0.1)
     for bad in ((1,), (2, "4"), 2, (True,)):
         with pytest.raises(ConfigError, match="lookback"):
             ConceptBehaviorConfig(lookback=bad)
