@@ -146,9 +146,9 @@ class ConceptBehaviorConfig:
         approach, the leaving) is much alike across types and dilutes every concept's share
         with stretches that say nothing of the type; over the instance a wall concept's share
         of steady following stands clearer above a corner concept's, whose instance holds its
-        turn. Default
-        50 (since session 14); 0, every stretch the tracking may choose, is the rule before.
-        Tracking and the lookback use every stretch either way. Measured: docs/experiment.md.
+        turn. Default 50 (since session 14); 0, every stretch the tracking may choose, is the
+        rule before. Tracking and the lookback use every stretch either way. Measured:
+        docs/experiment.md.
     velocity : float
         ``w`` (ours): with ``model="exemplars"``, each sample of a stretch is compared on its
         sensors and on their change since the sample before, weighted by ``w`` (a reading
@@ -724,7 +724,7 @@ class _ExemplarBank:
         self._invalid_at = np.flatnonzero(self._invalid)  # few: the exemplars' seams and ends
         self._valid = np.flatnonzero(valid)
         # the stretches `share` counts (`share` runs at every tied step: index once)
-        self._shared = self._valid if shared is None else np.flatnonzero(shared & valid)
+        self._shared = self._valid if shared is None else np.flatnonzero(shared)
         # P_(t-k+1+i)[i], i < k, lies at row (t - k + 1 + i) mod k of the ring of heads: for
         # each t mod k the flat indices of those k entries, in the order of i
         steps = np.arange(k)
@@ -763,11 +763,11 @@ class _ExemplarBank:
             starts = np.arange(e.shape[0] - k)  # stretches followed by a sample to replay
             valid[begin + starts] = True
             position[begin + starts] = starts + k
-            inner = starts[(starts >= share_margin) & (starts + k <= e.shape[0] - share_margin)]
-            shared[begin + inner] = True
+            # valid ones (with no margin, all of them) at least share_margin from either end
+            shared[begin + starts[(starts >= share_margin)
+                                  & (starts + k <= e.shape[0] - share_margin)]] = True
             begin += e.shape[0]
-        return cls(series, motors, valid, position, k, lookback, velocity,
-                   shared=None if share_margin == 0 else shared)
+        return cls(series, motors, valid, position, k, lookback, velocity, shared=shared)
 
     def reset(self) -> None:
         """Forget the readings seen so far."""
