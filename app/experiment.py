@@ -582,6 +582,8 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
                      "working_memory": cfg.learner.working_memory_size,
                      "memory_order": cfg.learner.memory_order,
                      "exemplar_margin": cfg.learner.exemplar_margin, "grow": cfg.learner.grow,
+                     "grow_min": cfg.learner.grow_min, "zeta": cfg.learner.zeta,
+                     "alpha": cfg.learner.alpha, "l_min": cfg.learner.l_min,
                      "corner_steps": cfg.corner_steps, "workers": cfg.workers},
         "learning_sessions": rows,
         "recognition": rec,
@@ -683,13 +685,17 @@ def format_table(result: dict) -> str:
         + f" (memory: {p['memory']}, trigger: {p['trigger']}, "
         f"track length: {p.get('track_length')}, model: {p.get('model')}, exemplars: "
         f"{p.get('exemplars')} (margin {p.get('exemplar_margin')}), horizon: {p['horizon']}, "
-        f"CMD d_x quantile: {p.get('scale_quantile')}, merge partials: {p['merge_partials']}"
+        f"CMD d_x quantile: {p.get('scale_quantile')}"
+        + (f", zeta {p['zeta']:g}, alpha {p['alpha']:g}, L_min {p['l_min']}" if "zeta" in p else "")
+        + f", merge partials: {p['merge_partials']}"
         + (f" (part ratio {p['part_ratio']:g})" if p.get("part_ratio") is not None else "")
         + f", defer parts: {p.get('defer_parts', False)}"
         + (f" (containment {p['containment']:g}, length {p['defer_length']:g})"
            if p.get("defer_parts") else "")
         + ", "
-        f"adapt: {p.get('adapt', False)}, grow: {p.get('grow', False)}, "
+        f"adapt: {p.get('adapt', False)}, grow: {p.get('grow', False)}"
+        + (f" (from {p['grow_min']} instances)" if p.get("grow") and "grow_min" in p else "")
+        + ", "
         f"prior: {p.get('prior', 0)}, lookback: {p.get('lookback', [])} (tie {p.get('tie', 0)}, "
         f"then {p.get('tie_break', 'count')}"
         + (f" past {p['share_margin']} samples of context"
@@ -820,6 +826,11 @@ def add_arguments(parser) -> None:
     parser.add_argument("--quantile", type=float, default=d.learner.scale_quantile,
                         help="CMD's d_x: this quantile of the pair distances (1 = the "
                              "paper's maximum)")
+    parser.add_argument("--zeta", type=float, default=d.learner.zeta,
+                        help="CMD's extension tolerance (paper: 0.2)")
+    parser.add_argument("--alpha", type=float, default=None,
+                        help="CMD's seed length as a fraction of L_min (default: alpha = zeta, "
+                             "the paper's)")
     parser.add_argument("--l-min", type=int, default=d.learner.l_min,
                         help="shortest concept in samples (paper: 120 = 6 s); the other lengths "
                              "follow it as in the paper")
@@ -838,6 +849,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--grow", action=argparse.BooleanOptionalAction, default=d.learner.grow,
                         help="concepts grow past their ends where their instances agree "
                              "(smcl.growth); --no-grow: the paper's extent, fixed at discovery")
+    parser.add_argument("--grow-min", type=int, default=d.learner.grow_min, metavar="N",
+                        help="with --grow: instances a concept needs before it grows")
     parser.add_argument("--corner-steps", type=int, default=d.corner_steps,
                         help="scoring: steps at a corner that make a stretch a corner's "
                              "(0 = every step its own type, the reading before)")
@@ -922,9 +935,10 @@ def _config_from_args(args) -> ExperimentConfig:
                             corner_steps=args.corner_steps, behavior=behavior,
                             save_dir=args.save_dir,
                             learner=LearnerConfig(l_min=args.l_min, scale_quantile=args.quantile,
+                                                  zeta=args.zeta, alpha=args.alpha,
                                                   exemplars=args.exemplars,
                                                   exemplar_margin=args.exemplar_margin,
-                                                  grow=args.grow,
+                                                  grow=args.grow, grow_min=args.grow_min,
                                                   working_memory_size=args.working_memory,
                                                   memory_order=args.memory_order),
                             **kwargs)

@@ -92,6 +92,12 @@ def test_short_protocol_learns_labelled_concepts_and_scores_recognition(learned,
     plain = copy.deepcopy(result)
     plain["protocol"]["share_margin"] = 0
     assert "samples of context" not in experiment.format_table(plain)
+    lc = CFG.learner
+    assert (protocol["grow_min"], protocol["zeta"], protocol["alpha"], protocol["l_min"]) == (
+        lc.grow_min, lc.zeta, lc.alpha, lc.l_min)
+    table = experiment.format_table(result)
+    assert f"zeta {lc.zeta:g}, alpha {lc.alpha:g}, L_min {lc.l_min}," in table
+    assert f"grow: True (from {lc.grow_min} instances)" in table
     # what the session met, from its ground truth: its interactions per type
     met = interactions(learned[1].kinds, learned[1].things, learned[1].in_range,
                        corner_steps=CFG.corner_steps)
@@ -345,6 +351,28 @@ def test_working_memory_and_memory_order_flags_reach_the_learner_config():
     assert paper.learner.memory_order == "long_first"
     with pytest.raises(SystemExit):
         parser.parse_args(["--memory-order", "short_first"])
+
+
+def test_grow_min_zeta_and_alpha_flags_reach_the_learner_config():
+    import argparse
+
+    parser = argparse.ArgumentParser()
+    experiment.add_arguments(parser)
+    default = experiment.config_from_args(parser.parse_args([])).learner
+    assert default.grow_min == LearnerConfig().grow_min
+    cfg = experiment.config_from_args(parser.parse_args(["--grow-min", "5"])).learner
+    assert cfg.grow_min == 5
+    with pytest.raises(ConfigError, match="^--grow-min must be an integer >= 1"):
+        experiment.config_from_args(parser.parse_args(["--grow-min", "0"]))
+    assert (default.zeta, default.alpha) == (LearnerConfig().zeta, LearnerConfig().alpha)
+    cfg = experiment.config_from_args(parser.parse_args(["--zeta", "0.25", "--alpha", "0.2"]))
+    assert (cfg.learner.zeta, cfg.learner.alpha, cfg.learner.w_hat) == (0.25, 0.2, 24)
+    # alpha left out follows zeta, as in the paper
+    assert experiment.config_from_args(parser.parse_args(["--zeta", "0.25"])).learner.w_hat == 30
+    with pytest.raises(ConfigError, match=r"^--zeta must lie in \(0, 1\]"):
+        experiment.config_from_args(parser.parse_args(["--zeta", "0"]))
+    with pytest.raises(ConfigError, match=r"^--alpha must lie in \(0, 1\)"):
+        experiment.config_from_args(parser.parse_args(["--alpha", "1.5"]))
 
 
 def test_share_margin_flag_reaches_the_behavior_config():
