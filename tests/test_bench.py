@@ -95,3 +95,23 @@ def test_the_anatomy_links_parts_as_the_protocol_does():
     # the links changed what was recognised, so matching the linked run is not a coincidence
     assert (linked["tally"].samples, linked["tally"].correct) != (
         unlinked["tally"].samples, unlinked["tally"].correct)
+
+
+# ---------------------------------------------------------------- the learning chain's replay
+def test_a_replayed_chain_learns_what_the_protocol_learns():
+    """The recorded learning sessions, replayed, give the protocol's lifelong memory to the id."""
+    from app.experiment import ExperimentConfig, _learn_chain
+    from bench.bench_learning_chain import record, replay
+    from smcl import LearnerConfig
+
+    cfg = ExperimentConfig(sessions=3, learn_every=2, minutes=3, workers=1, seed=2,
+                           learner=LearnerConfig(l_min=60))
+    data = record(cfg, cache=None)
+    assert list(data["sessions"]) == [1, 3] and data["ends"][-1] == len(data["X"]) == 2 * 3600
+    chain = replay(data, cfg.learner, cfg.corner_steps)
+    learned = list(_learn_chain(cfg, cfg.learning_sessions))
+    for scores, outcome in zip(chain.scores, learned, strict=True):
+        assert [(s.id, s.n, s.label, s.category) for s in scores] == [
+            (s.id, s.n, s.label, s.category) for s in outcome.scores]
+    assert chain.basic == [sum(s.category == "basic" for s in o.scores) for o in learned]
+    assert any(o.scores for o in learned)  # something was learned to compare

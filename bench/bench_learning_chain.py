@@ -1,0 +1,139 @@
+"""The five lifelong learning sessions of the protocol, replayed through learners of other settings.
+
+``python -m bench.bench_learning_chain [--seeds 0,1] [--config '{"field": value}'] [--refresh]``
+
+A learning session's stream does not depend on the learner: only Avoid and Wander drive, and the
+learner only reads ``[obs, action]``. So each seed's learning sessions (1, 11, 21, 31, 41 of the
+default protocol: the same world seeds and minutes) are run once in the world and cached in
+``/tmp/smcl_chain_<seed>.npz`` (the vectors and, apart, the ground truth). Then one lifelong
+learner of the default settings and one of ``LearnerConfig(**config)`` read them, and both are
+scored after each session as ``app.experiment`` scores them. It prints, per seed and in total,
+the basic concepts held after each session, the sessions holding all four, and the partial and
+extra concepts each session learned: the config against the default in the same run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from dataclasses import dataclass, replace
+from types import SimpleNamespace
+
+import numpy as np
+
+from smcl import ConceptLearner, LearnerConfig
+
+CACHE = "/tmp/smcl_chain_{seed}.npz"
+
+
+def record(cfg, refresh: bool = False, cache: str | None = CACHE) -> dict:
+    """The learning sessions' streams and truth of the protocol `cfg` (cached per seed)."""
+    from app.behaviors import Avoid, Wander
+    from app.experiment import session_seed
+    from app.session import Session
+
+    path = cache.format(seed=cfg.seed) if cache else None
+    if path and os.path.exists(path) and not refresh:
+        z = np.load(path)
+        return {k: z[k] for k in z.files}
+    sessions = cfg.learning_sessions
+    rows: list = []
+    ends: list[int] = []
+
+    class _Tap:
+        def on_reset(self, session):
+            pass
+
+        def on_close(self, session):
+            pass
+
+        def on_step(self, session, rec, events):
+            rows.append((rec.sm, rec.info["nearest_type"], int(rec.info["nearest_id"])))
+
+    for session in sessions:
+        with Session(cfg.world, seed=session_seed(cfg.seed, session),
+                     behaviors=[Avoid(), Wander()], observers=[_Tap()]) as s:
+            s.run(minutes=cfg.learning_minutes)
+        ends.append(len(rows))
+    out = {"X": np.array([r[0] for r in rows]), "kinds": np.array([r[1] for r in rows]),
+           "things": np.array([r[2] for r in rows]), "sessions": np.array(sessions),
+           "ends": np.array(ends)}
+    if path:
+        np.savez(path, **out)
+    return out
+
+
+@dataclass
+class Chain:
+    """What a lifelong learner holds after each learning session, scored."""
+
+    basic: list[int]          # basic concepts held after each session
+    partial_new: int          # partial concepts, each counted in the session that learned it
+    extra_new: int
+    scores: list              # per session: the scored long-term memory
+    seconds: float
+
+
+def replay(data: dict, config: LearnerConfig, corner_steps: int) -> Chain:
+    """Feed the recorded sessions to one lifelong learner; score it after each."""
+    from app.experiment import score_concepts
+
+    learner = ConceptLearner(config)
+    learner.enabled = True
+    kinds = [str(k) for k in data["kinds"]]
+    basic, per_session, seen = [], [], set()
+    partial = extra = 0
+    start, t0 = 0, time.perf_counter()
+    for end in data["ends"]:
+        learner.process(data["X"][start:end])
+        start = int(end)
+        truth = SimpleNamespace(kinds=kinds[:start], things=data["things"][:start],
+                                in_range=np.array([k != "none" for k in kinds[:start]]))
+        scores = score_concepts(learner.long_term, truth, corner_steps)
+        basic.append(sum(s.category == "basic" for s in scores))
+        partial += sum(s.category == "partial" and s.id not in seen for s in scores)
+        extra += sum(s.category == "extra" and s.id not in seen for s in scores)
+        seen |= {s.id for s in scores}
+        per_session.append(scores)
+    return Chain(basic, partial, extra, per_session, time.perf_counter() - t0)
+
+
+def _line(name: str, chains: list[Chain]) -> str:
+    n = sum(len(c.basic) for c in chains)
+    four = sum(b == 4 for c in chains for b in c.basic)
+    return (f"{name:>8}: all four basics in {four} of {n} sessions, "
+            f"{sum(sum(c.basic) for c in chains) / n:.2f} basic, "
+            f"{sum(c.partial_new for c in chains) / n:.2f} partial and "
+            f"{sum(c.extra_new for c in chains) / n:.2f} extra a session")
+
+
+def main() -> None:
+    from app.experiment import ExperimentConfig
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", default="0,1")
+    parser.add_argument("--config", default="{}", help="LearnerConfig fields, as JSON")
+    parser.add_argument("--refresh", action="store_true", help="record the worlds again")
+    args, _ = parser.parse_known_args()
+    changes = {k: tuple(v) if isinstance(v, list) else v
+               for k, v in json.loads(args.config).items()}
+    base, other = [], []
+    for seed in (int(s) for s in args.seeds.split(",")):
+        cfg = ExperimentConfig(seed=seed, workers=1)
+        data = record(cfg, refresh=args.refresh)
+        a = replay(data, cfg.learner, cfg.corner_steps)
+        b = replay(data, replace(cfg.learner, **changes), cfg.corner_steps)
+        base.append(a)
+        other.append(b)
+        print(f"seed {seed}: basic held {a.basic} -> {b.basic}, partial {a.partial_new} -> "
+              f"{b.partial_new}, extra {a.extra_new} -> {b.extra_new}; "
+              f"{a.seconds:.0f} s -> {b.seconds:.0f} s ({a.seconds / b.seconds:.2f}x)",
+              flush=True)
+    print(_line("default", base))
+    print(_line("config", other), changes)
+
+
+if __name__ == "__main__":
+    main()
