@@ -33,6 +33,7 @@ def record(cfg, refresh: bool = False, cache: str | None = CACHE) -> dict:
     from app.behaviors import Avoid, Wander
     from app.experiment import session_seed
     from app.session import Session
+    from bench.bench_world_learning import Tap
 
     path = cache.format(seed=cfg.seed) if cache else None
     if path and os.path.exists(path) and not refresh:
@@ -42,19 +43,9 @@ def record(cfg, refresh: bool = False, cache: str | None = CACHE) -> dict:
     rows: list = []
     ends: list[int] = []
 
-    class _Tap:
-        def on_reset(self, session):
-            pass
-
-        def on_close(self, session):
-            pass
-
-        def on_step(self, session, rec, events):
-            rows.append((rec.sm, rec.info["nearest_type"], int(rec.info["nearest_id"])))
-
     for session in sessions:
         with Session(cfg.world, seed=session_seed(cfg.seed, session),
-                     behaviors=[Avoid(), Wander()], observers=[_Tap()]) as s:
+                     behaviors=[Avoid(), Wander()], observers=[Tap(rows)]) as s:
             s.run(minutes=cfg.learning_minutes)
         ends.append(len(rows))
     out = {"X": np.array([r[0] for r in rows]), "kinds": np.array([r[1] for r in rows]),

@@ -25,6 +25,22 @@ from smcl import ConceptLearner, LearnerConfig
 CACHE = "/tmp/smcl_world_{seed}.npz"
 
 
+class Tap:
+    """Observer that appends each step's ``(sm, nearest_type, nearest_id)`` to `rows`."""
+
+    def __init__(self, rows: list) -> None:
+        self.rows = rows
+
+    def on_reset(self, session) -> None:  # noqa: D102
+        pass
+
+    def on_close(self, session) -> None:  # noqa: D102
+        pass
+
+    def on_step(self, session, rec, events) -> None:  # noqa: D102
+        self.rows.append((rec.sm, rec.info["nearest_type"], int(rec.info["nearest_id"])))
+
+
 def record(seed: int, minutes: float = 10.0, refresh: bool = False) -> dict:
     """The learning session's stream and truth for `seed` (cached)."""
     path = CACHE.format(seed=seed)
@@ -38,18 +54,8 @@ def record(seed: int, minutes: float = 10.0, refresh: bool = False) -> dict:
     cfg = ExperimentConfig(minutes=minutes, workers=1, seed=seed)
     rows: list = []
 
-    class _Tap:
-        def on_reset(self, session):
-            pass
-
-        def on_close(self, session):
-            pass
-
-        def on_step(self, session, rec, events):
-            rows.append((rec.sm, rec.info["nearest_type"], int(rec.info["nearest_id"])))
-
     with Session(cfg.world, seed=session_seed(seed, 1), behaviors=[Avoid(), Wander()],
-                 observers=[_Tap()]) as s:
+                 observers=[Tap(rows)]) as s:
         s.run(minutes=minutes)
     out = {"X": np.array([r[0] for r in rows]), "kinds": np.array([r[1] for r in rows]),
            "things": np.array([r[2] for r in rows])}
