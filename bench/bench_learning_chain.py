@@ -19,7 +19,6 @@ import json
 import os
 import time
 from dataclasses import dataclass, replace
-from types import SimpleNamespace
 
 import numpy as np
 
@@ -69,20 +68,17 @@ class Chain:
 
 def replay(data: dict, config: LearnerConfig, corner_steps: int) -> Chain:
     """Feed the recorded sessions to one lifelong learner; score it after each."""
-    from app.experiment import score_concepts
+    from bench.bench_world_learning import score
 
     learner = ConceptLearner(config)
     learner.enabled = True
-    kinds = [str(k) for k in data["kinds"]]
     basic, per_session, seen = [], [], set()
     partial = extra = 0
     start, t0 = 0, time.perf_counter()
     for end in data["ends"]:
         learner.process(data["X"][start:end])
         start = int(end)
-        truth = SimpleNamespace(kinds=kinds[:start], things=data["things"][:start],
-                                in_range=np.array([k != "none" for k in kinds[:start]]))
-        scores = score_concepts(learner.long_term, truth, corner_steps)
+        scores = score(learner, data["kinds"][:start], data["things"][:start], corner_steps)
         basic.append(sum(s.category == "basic" for s in scores))
         partial += sum(s.category == "partial" and s.id not in seen for s in scores)
         extra += sum(s.category == "extra" and s.id not in seen for s in scores)

@@ -63,16 +63,17 @@ def record(seed: int, minutes: float = 10.0, refresh: bool = False) -> dict:
     return out
 
 
-def score(learner: ConceptLearner, kinds, things) -> list:
+def score(learner: ConceptLearner, kinds, things, corner_steps: int | None = None) -> list:
     """Score the learner's long-term concepts as the experiment does (``score_concepts``)."""
     from types import SimpleNamespace
 
-    from app.experiment import score_concepts
+    from app.experiment import CORNER_STEPS, score_concepts
 
     kinds = [str(k) for k in kinds]
     truth = SimpleNamespace(kinds=kinds, things=things,
                             in_range=np.array([k != "none" for k in kinds]))
-    return score_concepts(learner.long_term, truth)
+    return score_concepts(learner.long_term, truth,
+                          CORNER_STEPS if corner_steps is None else corner_steps)
 
 
 def run(seed: int, config: dict) -> dict:
