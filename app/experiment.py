@@ -581,6 +581,7 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
                      "exemplars": cfg.learner.exemplars,
                      "working_memory": cfg.learner.working_memory_size,
                      "memory_order": cfg.learner.memory_order,
+                     "explained": cfg.learner.explained,
                      "exemplar_margin": cfg.learner.exemplar_margin, "grow": cfg.learner.grow,
                      "grow_min": cfg.learner.grow_min, "zeta": cfg.learner.zeta,
                      "alpha": cfg.learner.alpha, "l_min": cfg.learner.l_min,
@@ -703,6 +704,7 @@ def format_table(result: dict) -> str:
         + f"), velocity: {p.get('velocity', 0)}, "
         f"working memory: {p.get('working_memory', 10)}, "
         f"memory order: {p.get('memory_order', 'joint')}, "
+        f"explained by: {p.get('explained', 'stretch')}, "
         f"corner steps: {p.get('corner_steps', 0)}, seed {p['seed']})",
         "",
         f"{'learning session':>16} {'basic (of 4)':>13} {'extra':>6} {'partial':>8} "
@@ -842,6 +844,11 @@ def add_arguments(parser) -> None:
                         help="when long- and short-term concepts both match a window: the "
                              "better of the two (joint), or long-term memory first "
                              "(long_first, Algorithm 1)")
+    parser.add_argument("--explained", choices=("stretch", "dimensions", "none"),
+                        default=d.learner.explained,
+                        help="which known concepts keep a new motif over their stretch from "
+                             "becoming a concept: any (stretch, default), only those holding "
+                             "every dimension of the motif (dimensions), or none (the paper's)")
     parser.add_argument("--horizon", type=int, default=d.behavior.horizon,
                         help="time constant (steps) of a concept behavior's prediction error; "
                              "0 = the paper's mean since the replay started (default 1 with "
@@ -940,7 +947,8 @@ def _config_from_args(args) -> ExperimentConfig:
                                                   exemplar_margin=args.exemplar_margin,
                                                   grow=args.grow, grow_min=args.grow_min,
                                                   working_memory_size=args.working_memory,
-                                                  memory_order=args.memory_order),
+                                                  memory_order=args.memory_order,
+                                                  explained=args.explained),
                             **kwargs)
 
 

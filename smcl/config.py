@@ -78,6 +78,15 @@ class LearnerConfig:
         relative to its mu wins, so a loose long-term concept cannot take every instance of a
         tighter short-term one. ``"long_first"`` (Algorithm 1, lines 5-8): SM is tested only
         when no long-term concept matched.
+    explained : str
+        Which known concepts *explain* a stretch of the stream, so that a new motif one of whose
+        instances overlaps one of their instances (by a quarter or more) does not become a
+        concept (the paper is silent). ``"stretch"`` (default): any concept. ``"dimensions"``:
+        only a concept that holds every moving dimension of the motif, so that a motif that
+        adds dimensions a known concept lacks over the same stretch is a new pattern there:
+        a corner's turn shows in the front sensors and the left wheel that the wall-following
+        concept over the side sensor and the right wheel does not hold.
+        ``"none"`` (the paper's: Algorithm 2 keeps every motif it finds): no concept does.
     complete_motor : bool
         False (default, the paper's): a sensorimotor concept holds the dimensions that passed
         CMD's test (and the constant motor dimensions). True: it holds every motor dimension,
@@ -219,6 +228,7 @@ class LearnerConfig:
     locality: str = "change"
     complete_motor: bool = False
     memory_order: str = "joint"
+    explained: str = "stretch"
     cmd_all_windows: bool = False
     extension: str = "frontier_gap"
     combine: str = "verify"
@@ -372,6 +382,9 @@ class LearnerConfig:
             raise ConfigError(
                 f"memory_order must be 'long_first' or 'joint', got {self.memory_order!r}"
             )
+        if self.explained not in ("stretch", "dimensions", "none"):
+            raise ConfigError(f"explained must be 'stretch', 'dimensions' or 'none', got "
+                              f"{self.explained!r}")
         if self.locality not in ("window", "change"):
             raise ConfigError(f"locality must be 'window' or 'change', got {self.locality!r}")
         if self.trivial not in ("flat", "rest"):

@@ -90,7 +90,9 @@ class ConceptLearner:
     acted upon only if its whole window lies inside the stream (``t >= L_max``). A sensorimotor
     motif one of whose two instances overlaps (by a quarter or more) an instance of a known concept
     does not become a concept: that stretch of the stream is already explained, and a second
-    concept of it would only split the matches of the first (the paper is silent).
+    concept of it would only split the matches of the first (the paper is silent). With
+    ``explained="dimensions"`` only a concept holding every moving dimension of the motif
+    explains its stretch; with ``"none"`` (the paper's) nothing does.
     """
 
     def __init__(
@@ -355,9 +357,17 @@ class ConceptLearner:
         m = self.config.exemplar_margin
         return data[max(0, i0 - m):min(data.shape[0], i1 + m)]
 
-    def _explained(self, occ: tuple[int, int]) -> bool:
-        """Whether a stretch of the stream already belongs to a concept of LM or SM."""
-        return any(_seen(c, occ) for c in (*self._lm, *self._sm))
+    def _explained(self, occ: tuple[int, int], dims: tuple[int, ...]) -> bool:
+        """Whether a stretch of the stream already belongs to a concept of LM or SM.
+
+        With ``explained="dimensions"`` only a concept holding every one of `dims` (the new
+        motif's moving dimensions) counts.
+        """
+        concepts = (*self._lm, *self._sm)
+        if self.config.explained == "dimensions":
+            wanted = set(dims)
+            concepts = tuple(c for c in concepts if wanted <= set(c.dims))
+        return any(_seen(c, occ) for c in concepts)
 
     def _discover(self, window: Window, t: int, now: int) -> list[Event]:
         c = self.config
@@ -366,7 +376,9 @@ class ConceptLearner:
             self._w.as_list(), window, n_sensors=c.n_sensors, l_min=c.l_min, l_max=c.l_max,
             w_hat=c.w_hat, zeta=c.zeta, all_windows=c.cmd_all_windows, extension=c.extension,
             combine=c.combine, max_seeds=c.max_seeds, metric=c.cmd_metric,
-            scale_quantile=c.scale_quantile, explained=self._explained, seed_span=self._seed_span(),
+            scale_quantile=c.scale_quantile,
+            explained=None if c.explained == "none" else self._explained,
+            seed_span=self._seed_span(),
             complete_motor=c.complete_motor,
         )
         self.stats["perceptual_dropped"] += result.dropped["perceptual"]

@@ -209,9 +209,11 @@ def constrained_motif_discovery(
         ``d_x`` of line 12 is this quantile of the ŵ-long pair distances (`pair_quantile`);
         1.0 (the paper's) is their maximum.
     explained : callable, optional
-        ``explained((start, stop))`` says whether a stretch of the stream already belongs to a
-        concept. A sensorimotor motif one of whose instances is explained is dropped (counted in
-        ``dropped["explained"]``) and the search goes on with the next window.
+        ``explained((start, stop), dims)`` says whether a stretch of the stream already belongs
+        to a concept, for a motif over the moving dimensions ``dims`` (a tuple; the constant motor
+        dimensions put back are left out). A sensorimotor motif one of whose instances is
+        explained is dropped (counted in ``dropped["explained"]``) and the search goes on with
+        the next window.
 
     Returns
     -------
@@ -252,7 +254,8 @@ def constrained_motif_discovery(
                 taken = [(new.start + m.i0, new.start + m.i1) for m in result.motifs]
                 taken += [(p.start + m.j0, p.start + m.j1)
                           for m, p in zip(result.motifs, result.partners, strict=True)]
-                if (explained is not None and any(explained(o) for o in occs)) or any(
+                moving = tuple(d for d in motif.dims if d not in motif.constant_dims)
+                if (explained is not None and any(explained(o, moving) for o in occs)) or any(
                         same_instance(o, t) for o in occs for t in taken):
                     result.dropped["explained"] += 1
                     continue

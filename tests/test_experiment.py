@@ -98,6 +98,8 @@ def test_short_protocol_learns_labelled_concepts_and_scores_recognition(learned,
     table = experiment.format_table(result)
     assert f"zeta {lc.zeta:g}, alpha {lc.alpha:g}, L_min {lc.l_min}," in table
     assert f"grow: True (from {lc.grow_min} instances)" in table
+    assert protocol["explained"] == lc.explained
+    assert f"explained by: {lc.explained}," in table
     # what the session met, from its ground truth: its interactions per type
     met = interactions(learned[1].kinds, learned[1].things, learned[1].in_range,
                        corner_steps=CFG.corner_steps)
@@ -373,6 +375,9 @@ def test_grow_min_zeta_and_alpha_flags_reach_the_learner_config():
         experiment.config_from_args(parser.parse_args(["--zeta", "0"]))
     with pytest.raises(ConfigError, match=r"^--alpha must lie in \(0, 1\)"):
         experiment.config_from_args(parser.parse_args(["--alpha", "1.5"]))
+    assert default.explained == LearnerConfig().explained == "stretch"
+    cfg = experiment.config_from_args(parser.parse_args(["--explained", "dimensions"]))
+    assert cfg.learner.explained == "dimensions"
 
 
 def test_share_margin_flag_reaches_the_behavior_config():

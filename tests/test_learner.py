@@ -169,6 +169,7 @@ def test_paper_defaults_run_at_the_paper_sizes():
         {"trivial": "silent"},
         {"locality": "near"},
         {"memory_order": "short_first"},
+        {"explained": "overlap"},
         {"complete_motor": 1},
         {"combine": "or"},
         {"max_seeds": 0},
@@ -181,6 +182,47 @@ def test_paper_defaults_run_at_the_paper_sizes():
 def test_bad_configs_fail_at_construction(kw):
     with pytest.raises(ConfigError):
         ConceptLearner(LearnerConfig(n_sensors=8, n_motors=2, **kw))
+
+
+def test_explained_by_dimensions_lets_a_motif_with_dimensions_the_concept_lacks_through():
+    wall = Concept(id=0, center=np.zeros((240, 2)), dims=(2, 9), mu=0.01, sigma=0.0, n=5,
+                   occurrences=[(100, 340)])
+    by_stretch = ConceptLearner(_config())
+    by_dims = ConceptLearner(_config(explained="dimensions"))
+    for learner in (by_stretch, by_dims):
+        learner.load_long_term([wall])
+        # the same dimensions over the same stretch: explained either way
+        assert learner._explained((120, 330), (2, 9))
+        assert learner._explained((120, 330), (9,))
+        # elsewhere in the stream: never
+        assert not learner._explained((400, 640), (2, 9))
+    # a motif that adds the front sensors and the left wheel over the concept's stretch
+    assert by_stretch._explained((120, 330), (0, 2, 7, 8, 9))
+    assert not by_dims._explained((120, 330), (0, 2, 7, 8, 9))
+
+
+def test_explained_by_dimensions_still_learns_one_pure_concept_per_type():
+    stream = planted_motifs(l_min=L_MIN, n_occurrences=10, seed=0)
+    learner = ConceptLearner(_config(explained="dimensions"))
+    learner.process(stream.X)
+    sm_types = sorted(t for t, k in stream.kinds.items() if k == "sensorimotor")
+    majority = [_majority(stream, c) for c in learner.long_term]
+    assert sorted(set(majority)) == sm_types
+    for concept, label in zip(learner.long_term, majority, strict=True):
+        types = _types(stream, concept)
+        assert sum(t == frozenset({label}) for t in types) >= 0.9 * len(types), (concept.id, types)
+
+
+def test_explained_none_keeps_every_motif_cmd_finds():
+    stream = planted_motifs(l_min=L_MIN, n_occurrences=10, seed=0)
+    stats = {}
+    for rule in ("stretch", "none"):
+        learner = ConceptLearner(_config(explained=rule))
+        learner.process(stream.X)
+        stats[rule] = learner.stats
+    # the paper's reading drops nothing as explained, and so discovers the same stretches again
+    assert stats["none"]["claimed_dropped"] == 0 < stats["stretch"]["claimed_dropped"]
+    assert stats["none"]["discoveries"] > stats["stretch"]["discoveries"]
 
 
 def test_long_term_memory_can_start_from_saved_concepts(learned):

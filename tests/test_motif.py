@@ -136,14 +136,14 @@ def test_explained_stretches_do_not_stop_the_search(stream):
     # the instance in the first window already belongs to a concept: the search goes on
     taken = (occ[0].start, occ[0].stop)
 
-    def explained(o):
+    def explained(o, dims):
         return min(o[1], taken[1]) - max(o[0], taken[0]) > 0
 
     result = _cmd([first, second], new, explained=explained)
     assert result.dropped["explained"] >= 1 and result.found
     for motif, partner in zip(result.motifs, result.partners, strict=True):
-        assert not explained((partner.start + motif.j0, partner.start + motif.j1))
-    nothing = _cmd([first, second], new, explained=lambda o: True)
+        assert not explained((partner.start + motif.j0, partner.start + motif.j1), motif.dims)
+    nothing = _cmd([first, second], new, explained=lambda o, dims: True)
     assert not nothing.found and nothing.dropped["explained"] >= 2
 
 
