@@ -18,6 +18,7 @@ import argparse
 import json
 import os
 import time
+from collections import Counter
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -60,6 +61,7 @@ class Chain:
     """What a lifelong learner holds after each learning session, scored."""
 
     basic: list[int]          # basic concepts held after each session
+    missing: list[list[str]]  # the types with no basic concept after each session
     partial_new: int          # partial concepts, each counted in the session that learned it
     extra_new: int
     scores: list              # per session: the scored long-term memory
@@ -68,11 +70,12 @@ class Chain:
 
 def replay(data: dict, config: LearnerConfig, corner_steps: int) -> Chain:
     """Feed the recorded sessions to one lifelong learner; score it after each."""
+    from app.scoring import TYPES
     from bench.bench_world_learning import score
 
     learner = ConceptLearner(config)
     learner.enabled = True
-    basic, per_session, seen = [], [], set()
+    basic, missing, per_session, seen = [], [], [], set()
     partial = extra = 0
     start, t0 = 0, time.perf_counter()
     for end in data["ends"]:
@@ -80,20 +83,25 @@ def replay(data: dict, config: LearnerConfig, corner_steps: int) -> Chain:
         start = int(end)
         scores = score(learner, data["kinds"][:start], data["things"][:start], corner_steps)
         basic.append(sum(s.category == "basic" for s in scores))
+        held = {s.label for s in scores if s.category == "basic"}
+        missing.append([t for t in TYPES if t not in held])
         partial += sum(s.category == "partial" and s.id not in seen for s in scores)
         extra += sum(s.category == "extra" and s.id not in seen for s in scores)
         seen |= {s.id for s in scores}
         per_session.append(scores)
-    return Chain(basic, partial, extra, per_session, time.perf_counter() - t0)
+    return Chain(basic, missing, partial, extra, per_session, time.perf_counter() - t0)
 
 
 def _line(name: str, chains: list[Chain]) -> str:
     n = sum(len(c.basic) for c in chains)
     four = sum(b == 4 for c in chains for b in c.basic)
+    missed = Counter(t for c in chains for m in c.missing for t in m).most_common()
     return (f"{name:>8}: all four basics in {four} of {n} sessions, "
             f"{sum(sum(c.basic) for c in chains) / n:.2f} basic, "
             f"{sum(c.partial_new for c in chains) / n:.2f} partial and "
-            f"{sum(c.extra_new for c in chains) / n:.2f} extra a session")
+            f"{sum(c.extra_new for c in chains) / n:.2f} extra a session; sessions without a "
+            f"basic concept of a type: "
+            + (", ".join(f"{t} {k}" for t, k in missed) or "none"))
 
 
 def main() -> None:

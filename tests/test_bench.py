@@ -101,6 +101,7 @@ def test_the_anatomy_links_parts_as_the_protocol_does():
 def test_a_replayed_chain_learns_what_the_protocol_learns():
     """The recorded learning sessions, replayed, give the protocol's lifelong memory to the id."""
     from app.experiment import ExperimentConfig, _learn_chain
+    from app.scoring import TYPES
     from bench.bench_learning_chain import record, replay
     from smcl import LearnerConfig
 
@@ -114,4 +115,8 @@ def test_a_replayed_chain_learns_what_the_protocol_learns():
         assert [(s.id, s.n, s.label, s.category) for s in scores] == [
             (s.id, s.n, s.label, s.category) for s in outcome.scores]
     assert chain.basic == [sum(s.category == "basic" for s in o.scores) for o in learned]
+    assert chain.missing == [
+        [t for t in TYPES if t not in {s.label for s in o.scores if s.category == "basic"}]
+        for o in learned]
+    assert all(len(m) == 4 - b for m, b in zip(chain.missing, chain.basic, strict=True))
     assert any(o.scores for o in learned)  # something was learned to compare
