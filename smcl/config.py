@@ -86,7 +86,8 @@ class LearnerConfig:
         adds dimensions a known concept lacks over the same stretch is a new pattern there:
         a corner's turn shows in the front sensors and the left wheel that the wall-following
         concept over the side sensor and the right wheel does not hold.
-        ``"none"`` (the paper's: Algorithm 2 keeps every motif it finds): no concept does.
+        ``"none"`` (the paper's: Algorithm 2 keeps every motif it finds): no concept does (two
+        motifs of one CMD call over the same stretch still make one concept).
     complete_motor : bool
         False (default, the paper's): a sensorimotor concept holds the dimensions that passed
         CMD's test (and the constant motor dimensions). True: it holds every motor dimension,
