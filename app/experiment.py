@@ -62,7 +62,7 @@ from smcl.concept_behavior import (
     distance_of,
     recognise,
 )
-from smcl.config import LearnerConfig
+from smcl.config import EXPLAINED_RULES, LearnerConfig
 from smcl.distance import one_blas_thread
 from smcl.errors import ConfigError
 from smcl.learner import ConceptLearner
@@ -844,7 +844,7 @@ def add_arguments(parser) -> None:
                         help="when long- and short-term concepts both match a window: the "
                              "better of the two (joint), or long-term memory first "
                              "(long_first, Algorithm 1)")
-    parser.add_argument("--explained", choices=("stretch", "dimensions", "none"),
+    parser.add_argument("--explained", choices=EXPLAINED_RULES,
                         default=d.learner.explained,
                         help="which known concepts keep a new motif over their stretch from "
                              "becoming a concept: any (stretch, default), only those holding "

@@ -13,6 +13,9 @@ from dataclasses import dataclass, field, fields, replace
 
 from smcl.errors import ConfigError
 
+# the rules of ``LearnerConfig.explained``, the default first
+EXPLAINED_RULES = ("stretch", "dimensions", "none")
+
 
 @dataclass(frozen=True)
 class LearnerConfig:
@@ -383,7 +386,7 @@ class LearnerConfig:
             raise ConfigError(
                 f"memory_order must be 'long_first' or 'joint', got {self.memory_order!r}"
             )
-        if self.explained not in ("stretch", "dimensions", "none"):
+        if self.explained not in EXPLAINED_RULES:
             raise ConfigError(f"explained must be 'stretch', 'dimensions' or 'none', got "
                               f"{self.explained!r}")
         if self.locality not in ("window", "change"):
