@@ -120,3 +120,64 @@ def test_a_replayed_chain_learns_what_the_protocol_learns():
         for o in learned]
     assert all(len(m) == 4 - b for m, b in zip(chain.missing, chain.basic, strict=True))
     assert any(o.scores for o in learned)  # something was learned to compare
+
+
+# ---------------------------------------------------------------- where corners' turns go
+def test_each_turn_gets_the_fate_of_its_change_point():
+    """Turns are sorted by the decision on the change point nearest them, as documented."""
+    from bench.bench_corners import FATES, fates
+    from smcl.events import ChangePointEvent, Discovery, FailedDiscovery, Match
+
+    def cp(t, dims, window=True):
+        return ChangePointEvent(t=t, decided=t + 5, dims=dims, score=0.9, window=window)
+
+    def match(t, start, stop, repeat=False):
+        return Match(t=t, decided=t + 1200, concept_id=5, memory="long", p_value=1.0,
+                     offset=0, start=start, stop=stop, distance=0.1, repeat=repeat)
+
+    events = [
+        Discovery(t=40, decided=1240, concept_id=5, dims=(2, 9), length=120,
+                  occurrences=((0, 120), (400, 520)), partner_t=20),
+        cp(102, (0, 1, 8)), match(102, 0, 95),                   # beside the turn, blind
+        cp(505, (0, 2, 8)), match(505, 480, 600, repeat=True),   # through it, sees ps2
+        cp(690, (0, 1)),                                          # discovered: two motifs
+        Discovery(t=690, decided=1890, concept_id=6, dims=(0, 1), length=120,
+                  occurrences=((600, 720), (900, 1020)), partner_t=300),
+        Discovery(t=690, decided=1890, concept_id=7, dims=(0,), length=120,
+                  occurrences=((610, 730), (910, 1030)), partner_t=300),
+        cp(899, (0, 7)), FailedDiscovery(t=899, decided=2099),
+        cp(1101, (0,), window=False),                            # no window: never decided
+        cp(1500, (3,)),                                           # too far from any turn
+    ]
+    spans = [(100, 126), (300, 326), (500, 526), (700, 726), (900, 926), (1100, 1126)]
+    counts, marks = fates(events, spans, n_sensors=8)
+    assert tuple(counts) == FATES
+    assert dict(counts) == {"no change point": 1, "beside": 1, "through": 1, "discovered": 1,
+                            "working memory": 2}
+    assert dict(marks) == {"blind": 1, "repeat": 1}
+
+
+def test_the_turns_of_a_recorded_session_are_its_corner_passages():
+    """On a real recorded stream every corner passage's turn gets one fate."""
+    import numpy as np
+
+    from app.experiment import ExperimentConfig
+    from app.scoring import interactions
+    from bench.bench_corners import run, turns
+    from bench.bench_learning_chain import record
+    from smcl import LearnerConfig
+
+    cfg = ExperimentConfig(sessions=1, minutes=6, workers=1, seed=0,
+                           learner=LearnerConfig(l_min=60))
+    data = record(cfg, cache=None)
+    kinds = np.array([str(k) for k in data["kinds"]])
+    passages = [i for i in interactions(list(kinds), data["things"], kinds != "none",
+                                        corner_steps=cfg.corner_steps) if i.kind == "corner"]
+    spans = turns(data["kinds"], data["things"], cfg.corner_steps)
+    assert len(spans) == len(passages) > 0
+    assert all(p.start <= a <= b < p.stop and kinds[a] == kinds[b] == "corner"
+               for p, (a, b) in zip(passages, spans, strict=True))
+    counts, marks = run(data, cfg.learner, cfg.corner_steps)
+    assert sum(counts.values()) == len(spans)
+    matched = counts["beside"] + counts["through"]
+    assert marks["blind"] <= matched and marks["repeat"] <= matched
