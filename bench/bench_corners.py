@@ -39,11 +39,11 @@ FATES = ("no change point", "beside", "through", "discovered", "working memory")
 
 def turns(kinds, things, corner_steps: int) -> list[tuple[int, int]]:
     """The turns of every corner passage: the first and last corner step of each."""
-    from app.scoring import interactions
+    from app.scoring import NONE, interactions
 
     kinds = np.array([str(k) for k in kinds])
     out = []
-    for i in interactions(list(kinds), things, kinds != "none", corner_steps=corner_steps):
+    for i in interactions(list(kinds), things, kinds != NONE, corner_steps=corner_steps):
         if i.kind == "corner":
             steps = np.flatnonzero(kinds[i.start:i.stop] == "corner") + i.start
             out.append((int(steps.min()), int(steps.max())))

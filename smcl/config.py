@@ -387,8 +387,8 @@ class LearnerConfig:
                 f"memory_order must be 'long_first' or 'joint', got {self.memory_order!r}"
             )
         if self.explained not in EXPLAINED_RULES:
-            raise ConfigError(f"explained must be 'stretch', 'dimensions' or 'none', got "
-                              f"{self.explained!r}")
+            rules = ", ".join(map(repr, EXPLAINED_RULES[:-1])) + f" or {EXPLAINED_RULES[-1]!r}"
+            raise ConfigError(f"explained must be {rules}, got {self.explained!r}")
         if self.locality not in ("window", "change"):
             raise ConfigError(f"locality must be 'window' or 'change', got {self.locality!r}")
         if self.trivial not in ("flat", "rest"):
