@@ -582,6 +582,8 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
                      "working_memory": cfg.learner.working_memory_size,
                      "memory_order": cfg.learner.memory_order,
                      "explained": cfg.learner.explained,
+                     "split": cfg.learner.split, "split_min": cfg.learner.split_min,
+                     "split_depth": cfg.learner.split_depth,
                      "exemplar_margin": cfg.learner.exemplar_margin, "grow": cfg.learner.grow,
                      "grow_min": cfg.learner.grow_min, "zeta": cfg.learner.zeta,
                      "alpha": cfg.learner.alpha, "l_min": cfg.learner.l_min,
@@ -705,6 +707,12 @@ def format_table(result: dict) -> str:
         f"working memory: {p.get('working_memory', 10)}, "
         f"memory order: {p.get('memory_order', 'joint')}, "
         f"explained by: {p.get('explained', 'stretch')}, "
+        f"split: {p.get('split', False)}"
+        + (f" (from {p['split_min']} exemplars a side"
+           + (f", depth {p['split_depth']}" if p.get("split_depth") else "")
+           + ")"
+           if p.get("split") else "")
+        + ", "
         f"corner steps: {p.get('corner_steps', 0)}, seed {p['seed']})",
         "",
         f"{'learning session':>16} {'basic (of 4)':>13} {'extra':>6} {'partial':>8} "
@@ -849,6 +857,16 @@ def add_arguments(parser) -> None:
                         help="which known concepts keep a new motif over their stretch from "
                              "becoming a concept: any (stretch, default), only those holding "
                              "every dimension of the motif (dimensions), or none (the paper's)")
+    parser.add_argument("--split", action=argparse.BooleanOptionalAction,
+                        default=d.learner.split,
+                        help="a concept whose exemplars move on a sensor it lacks in some and "
+                             "stay still there in others splits in two (smcl.split); "
+                             "--no-split: the paper's concepts never split")
+    parser.add_argument("--split-min", type=int, default=d.learner.split_min, metavar="N",
+                        help="with --split: exemplars needed on each side of a split")
+    parser.add_argument("--split-depth", type=int, default=d.learner.split_depth, metavar="N",
+                        help="with --split: a concept that N splits made splits no more "
+                             "(default: no limit)")
     parser.add_argument("--horizon", type=int, default=d.behavior.horizon,
                         help="time constant (steps) of a concept behavior's prediction error; "
                              "0 = the paper's mean since the replay started (default 1 with "
@@ -948,7 +966,9 @@ def _config_from_args(args) -> ExperimentConfig:
                                                   grow=args.grow, grow_min=args.grow_min,
                                                   working_memory_size=args.working_memory,
                                                   memory_order=args.memory_order,
-                                                  explained=args.explained),
+                                                  explained=args.explained,
+                                                  split=args.split, split_min=args.split_min,
+                                                  split_depth=args.split_depth),
                             **kwargs)
 
 

@@ -116,6 +116,7 @@ EVENT_LEVELS = {
     "Discovery": "INFO",
     "Promotion": "INFO",
     "Growth": "INFO",
+    "Split": "INFO",
     "Eviction": "WARN",
     "FailedDiscovery": "TRACE",
 }

@@ -17,6 +17,7 @@ from smcl.events import (
     Growth,
     Match,
     Promotion,
+    Split,
 )
 from smcl.learner import ConceptLearner
 
@@ -37,5 +38,6 @@ __all__ = [
     "Match",
     "Promotion",
     "SmclError",
+    "Split",
 ]
 __version__ = "0.1.0"

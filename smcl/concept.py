@@ -78,6 +78,14 @@ class Concept:
         Where each instance sits in its context (grown with the concept).
     found_length : int
         The length the concept was found with (growth is capped by it); 0 when unknown.
+    exemplar_starts : list of int
+        Ours: the stream index of each exemplar's first row.
+    exemplar_spans : list of (int, int)
+        Ours: where each exemplar's instance sits in the stream, grown with the concept as its
+        occurrences are (so an exemplar's instance may reach past the exemplar after growth).
+        With `exemplar_starts` they say which rows of an exemplar are its instance, for
+        `smcl.split`. Both are empty for a concept from before these fields (or kept without
+        exemplars); then they are unknown and the concept never splits.
     """
 
     id: int
@@ -94,6 +102,10 @@ class Concept:
     contexts: list[np.ndarray] = field(default_factory=list, repr=False)
     context_spans: list[tuple[int, int]] = field(default_factory=list, repr=False)
     found_length: int = 0
+    exemplar_starts: list[int] = field(default_factory=list, repr=False)
+    exemplar_spans: list[tuple[int, int]] = field(default_factory=list, repr=False)
+    splits: int = 0
+    parent: int | None = None
 
     def __post_init__(self) -> None:
         """Normalise the fields' types (so that a concept loaded from disk is the same)."""
@@ -105,9 +117,21 @@ class Concept:
         self.sigma = float(self.sigma)
         self.n = int(self.n)
         self.found_length = int(self.found_length)
+        self.splits = int(self.splits)
+        self.parent = None if self.parent is None else int(self.parent)
         self.exemplars = [_as_rows(e) for e in self.exemplars]
         self.contexts = [_as_rows(e) for e in self.contexts]
         self.context_spans = [(int(a), int(b)) for a, b in self.context_spans]
+        self.exemplar_starts = [int(a) for a in self.exemplar_starts]
+        self.exemplar_spans = [(int(a), int(b)) for a, b in self.exemplar_spans]
+        if len(self.exemplar_starts) != len(self.exemplar_spans) or (
+            self.exemplar_spans and len(self.exemplar_spans) != len(self.exemplars)
+        ):
+            raise InputError(
+                f"concept {self.id}: {len(self.exemplars)} exemplars, "
+                f"{len(self.exemplar_starts)} exemplar starts and {len(self.exemplar_spans)} "
+                "exemplar spans"
+            )
         if len(self.context_spans) != len(self.contexts):
             raise InputError(
                 f"concept {self.id}: {len(self.contexts)} contexts but "
@@ -121,15 +145,29 @@ class Concept:
         if self.kind not in KINDS:
             raise InputError(f"concept kind must be one of {KINDS}, got {self.kind!r}")
 
-    def add_exemplar(self, segment, limit: int) -> None:
+    def add_exemplar(self, segment, limit: int, *, start: int | None = None,
+                     span: tuple[int, int] | None = None) -> None:
         """Keep `segment` (a ``(L, D)`` stretch of the stream) as an exemplar, the newest `limit`.
 
-        Older exemplars beyond `limit` are forgotten first; ``limit = 0`` keeps none.
+        Older exemplars beyond `limit` are forgotten first; ``limit = 0`` keeps none. `start` is
+        the stream index of the segment's first row and `span` the instance's ``(start, stop)``
+        in the stream; give both or neither. Without them the concept's exemplars lose their
+        places (`exemplar_spans` empties), as a concept from before those fields has none.
         """
         if limit < 1:
             return
-        self.exemplars.append(_as_rows(segment, copy=True))
+        seg = _as_rows(segment, copy=True)
+        if (start is None) != (span is None):
+            raise InputError("an exemplar's start and span come together")
+        self.exemplars.append(seg)
         del self.exemplars[:-limit]
+        if start is None or (self.exemplar_spans == [] and len(self.exemplars) > 1):
+            self.exemplar_starts, self.exemplar_spans = [], []
+            return
+        self.exemplar_starts.append(int(start))
+        self.exemplar_spans.append((int(span[0]), int(span[1])))
+        del self.exemplar_starts[:-limit]
+        del self.exemplar_spans[:-limit]
 
     def add_context(self, segment, span: tuple[int, int], limit: int) -> None:
         """Keep `segment` (``(L, len(dims))``) with its instance at `span`, the newest `limit`."""

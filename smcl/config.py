@@ -161,6 +161,23 @@ class LearnerConfig:
     grow_tolerance : float
         An instance agrees with the instances' consensus while its mean point-wise distance to
         it over ŵ samples stays below this many times the concept's ``mu``. Default 2.
+    split : bool
+        Ours: after a match, a concept whose exemplars fall into some that move on a sensor it
+        does not hold and some that stay still there becomes two concepts, both holding that
+        sensor (`smcl.split`): a wall-following concept that took in turns into the next wall
+        (the front sensors light up) and stretches along one wall (they stay dark) is two
+        patterns. False (default): the paper's concepts never split. docs/learner.md has the
+        measured effect.
+    split_min : int
+        Exemplars needed on each side of a split. Default 3 (2 split seed 0's concepts into
+        fragments: docs/learner.md).
+    split_active, split_still : float
+        A sensor moves in an instance when its range over the instance is at least
+        ``split_active`` (default 0.1) and stays still when it is at most ``split_still``
+        (default 0.02); in between it decides nothing.
+    split_depth : int or None
+        A concept that this many splits made (its own and its ancestors') splits no more.
+        None: no limit.
     hankel_window : int or None
         Length w of each Hankel column (Algorithm 1's M); None means ``l_min // 10`` (paper: 12).
     hankel_columns : int or None
@@ -249,6 +266,11 @@ class LearnerConfig:
     grow_agree: float = 0.5
     grow_tolerance: float = 2.0
     grow_cap: float | None = 2.0
+    split: bool = False
+    split_min: int = 3
+    split_active: float = 0.1
+    split_still: float = 0.02
+    split_depth: int | None = None
     # --- change point discovery (RSST)
     hankel_window: int | None = None
     hankel_columns: int | None = None
@@ -426,6 +448,25 @@ class LearnerConfig:
                 and self.grow_tolerance > 0):
             raise ConfigError(
                 f"grow_tolerance must be a positive number, got {self.grow_tolerance!r}"
+            )
+        if not isinstance(self.split, bool):
+            raise ConfigError(f"split must be True or False, got {self.split!r}")
+        if not _is_int(self.split_min) or self.split_min < 1:
+            raise ConfigError(f"split_min must be an integer >= 1, got {self.split_min!r}")
+        for name in ("split_active", "split_still"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and not isinstance(value, bool)
+                    and math.isfinite(value) and value >= 0):
+                raise ConfigError(f"{name} must be a finite number >= 0, got {value!r}")
+        if self.split_depth is not None and (not _is_int(self.split_depth)
+                                             or self.split_depth < 1):
+            raise ConfigError(
+                f"split_depth must be an integer >= 1 or None, got {self.split_depth!r}"
+            )
+        if not self.split_still < self.split_active:
+            raise ConfigError(
+                f"split_still ({self.split_still}) must be below split_active "
+                f"({self.split_active})"
             )
         if not (isinstance(self.exemplar_level, (int, float)) and 0 <= self.exemplar_level <= 1):
             raise ConfigError(

@@ -19,6 +19,7 @@ __all__ = [
     "Growth",
     "Match",
     "Promotion",
+    "Split",
 ]
 
 
@@ -154,6 +155,36 @@ class Growth:
 
 
 @dataclass(frozen=True)
+class Split:
+    """A concept split in two on a sensor it did not hold (ours; `smcl.split`).
+
+    Attributes
+    ----------
+    t, decided : int
+        Change point and decision sample of the match after which it split.
+    concept_id, new_id : int
+        The concept that split (it keeps the staying exemplars) and the new one.
+    memory : str
+        ``"short"`` or ``"long"``: where both are.
+    sensor : int
+        The sensor that decided the split.
+    dims : tuple of int
+        The sensors both took in.
+    moved : int
+        Exemplars that went to the new concept.
+    """
+
+    t: int
+    decided: int
+    concept_id: int
+    new_id: int
+    memory: str
+    sensor: int
+    dims: tuple[int, ...]
+    moved: int
+
+
+@dataclass(frozen=True)
 class FailedDiscovery:
     """Motif discovery found no sensorimotor motif; the window joined W (lines 15-18).
 
@@ -195,4 +226,5 @@ class Eviction:
     item: int
 
 
-Event = ChangePointEvent | Match | Promotion | Discovery | FailedDiscovery | Eviction | Growth
+Event = (ChangePointEvent | Match | Promotion | Discovery | FailedDiscovery | Eviction | Growth
+         | Split)

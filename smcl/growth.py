@@ -183,6 +183,7 @@ def grow(concept: Concept, n_sensors: int, *, w_hat: int, tolerance: float, agre
     concept.mu, concept.sigma = float(mu), float(sigma)
     a, b = left.steps, right.steps
     concept.occurrences = [(max(0, s - a), t + b) for s, t in concept.occurrences]
+    concept.exemplar_spans = [(max(0, s - a), t + b) for s, t in concept.exemplar_spans]
     concept.context_spans = [
         (max(0, i0 - a), min(len(ctx), i1 + b))
         for ctx, (i0, i1) in zip(contexts, spans, strict=True)

@@ -48,11 +48,13 @@ from smcl.events import (
     Growth,
     Match,
     Promotion,
+    Split,
 )
 from smcl.growth import grow
 from smcl.matching import MatchResult, match_pattern, resample
 from smcl.memory import ConceptMemory, Window, WorkingMemory
 from smcl.motif import constrained_motif_discovery, motif_to_concept, same_instance
+from smcl.split import plan_split, split
 
 __all__ = ["ConceptLearner"]
 
@@ -82,7 +84,8 @@ class ConceptLearner:
     stats : dict
         Counters: change points, windows, matches per memory, ambiguous matches (several concepts
         passed), repeats, CMD calls, discoveries, dropped perceptual and motor motifs, and
-        sensorimotor motifs dropped because one of their instances already belongs to a concept.
+        sensorimotor motifs dropped because one of their instances already belongs to a concept,
+        growths and splits.
 
     Notes
     -----
@@ -121,7 +124,7 @@ class ConceptLearner:
             (
                 "change_points", "windows", "matches_long", "matches_short", "ambiguous",
                 "repeats", "cmd_calls", "discoveries", "perceptual_dropped", "motor_dropped",
-                "promotions", "claimed_dropped", "growths",
+                "promotions", "claimed_dropped", "growths", "splits",
             ),
             0,
         )
@@ -316,10 +319,7 @@ class ConceptLearner:
             instance = resample(instance, concept.length)
             concept.accommodate(instance, occurrence=occ)
             if cand.p_value >= self.config.exemplar_level:
-                concept.add_exemplar(
-                    self._context(data, cand.offset, cand.offset + cand.length),
-                    self.config.exemplars,
-                )
+                self._add_exemplar(concept, data, start, cand.offset, cand.offset + cand.length)
             self._keep_context(concept, data, cand.offset, cand.offset + cand.length)
         events: list[Event] = [Match(
             t=t, decided=now, concept_id=concept.id, memory=memory, p_value=cand.p_value,
@@ -328,6 +328,26 @@ class ConceptLearner:
         )]
         if not repeat and self.enabled and self.config.grow:
             events.extend(self._grow(concept, t, now, memory))
+        if not repeat and self.enabled and self.config.split:
+            events.extend(self._split(concept, t, now, memory))
+        return events
+
+    def _split(self, concept: Concept, t: int, now: int, memory: str) -> list[Event]:
+        """Split a concept whose exemplars differ on a sensor it does not hold (`smcl.split`)."""
+        c = self.config
+        plan = plan_split(concept, c.n_sensors, active=c.split_active, still=c.split_still,
+                          min_group=c.split_min, depth=c.split_depth)
+        if plan is None:
+            return []
+        child = split(concept, plan, new_id=self._next_id, born=t)
+        self._next_id += 1
+        self.stats["splits"] += 1
+        events: list[Event] = [Split(t=t, decided=now, concept_id=concept.id, new_id=child.id,
+                                     memory=memory, sensor=plan.sensor, dims=plan.dims,
+                                     moved=len(plan.leaving))]
+        evicted = (self._lm if memory == "long" else self._sm).add(child)
+        if evicted is not None:
+            events.append(Eviction(t=t, decided=now, memory=memory, item=evicted.id))
         return events
 
     def _keep_context(self, concept: Concept, data: np.ndarray, i0: int, i1: int) -> None:
@@ -352,10 +372,17 @@ class ConceptLearner:
         return [Growth(t=t, decided=now, concept_id=concept.id, memory=memory, left=left,
                        right=right, length=concept.length, before=before)]
 
-    def _context(self, data: np.ndarray, i0: int, i1: int) -> np.ndarray:
-        """Return ``data[i0:i1]`` with ``exemplar_margin`` samples each side, within `data`."""
+    def _add_exemplar(self, concept: Concept, data: np.ndarray, start: int, i0: int,
+                      i1: int) -> None:
+        """Keep ``data[i0:i1]`` (`data` from stream index `start`) as an exemplar of `concept`.
+
+        It is kept with ``exemplar_margin`` samples each side, as far as `data` reaches, and
+        with its place in the stream.
+        """
         m = self.config.exemplar_margin
-        return data[max(0, i0 - m):min(data.shape[0], i1 + m)]
+        lo = max(0, i0 - m)
+        concept.add_exemplar(data[lo:min(data.shape[0], i1 + m)], self.config.exemplars,
+                             start=start + lo, span=(start + i0, start + i1))
 
     def _explained(self, occ: tuple[int, int], dims: tuple[int, ...]) -> bool:
         """Whether a stretch of the stream already belongs to a concept of LM or SM.
@@ -389,10 +416,8 @@ class ConceptLearner:
         if fresh:  # Algorithm 2, lines 20-21
             for motif, partner in fresh:
                 concept = motif_to_concept(motif, window, partner, id=self._next_id, born=t)
-                concept.add_exemplar(self._context(window.data, motif.i0, motif.i1),
-                                     c.exemplars)
-                concept.add_exemplar(self._context(partner.data, motif.j0, motif.j1),
-                                     c.exemplars)
+                self._add_exemplar(concept, window.data, window.start, motif.i0, motif.i1)
+                self._add_exemplar(concept, partner.data, partner.start, motif.j0, motif.j1)
                 self._keep_context(concept, window.data, motif.i0, motif.i1)
                 self._keep_context(concept, partner.data, motif.j0, motif.j1)
                 self._next_id += 1

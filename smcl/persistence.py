@@ -5,7 +5,9 @@ code): one JSON header (``__smcl__``) naming the format, its version, the learne
 the concepts were learned under and every concept's scalar fields, plus one array per concept
 array field (a field that is a list of arrays, such as ``exemplars``, one array per item, named
 ``name.0``, ``name.1``, ...). Version 2 added such lists, version 3 a concept's growth contexts
-(``contexts``, ``context_spans``); older files load as before, their concepts without contexts.
+(``contexts``, ``context_spans``), version 4 its exemplars' places in the stream
+(``exemplar_starts``, ``exemplar_spans``); older files load as before, their concepts without
+contexts or places (such a concept never splits).
 Writes are atomic: the archive is written to a temporary file in the same folder, flushed to
 disk, then renamed over the target, so a crash mid-write leaves the old file whole.
 
@@ -29,7 +31,7 @@ import numpy as np
 from smcl.errors import SmclError
 
 FORMAT = "smcl-concepts"
-VERSION = 3
+VERSION = 4
 _HEADER = "__smcl__"
 
 

@@ -9,7 +9,7 @@ from smcl import ConceptLearner, ConfigError, InputError, LearnerConfig
 from smcl.concept import Concept
 from smcl.concept_behavior import ConceptBehavior, ConceptBehaviorConfig, _ExemplarBank, recognise
 from smcl.datasets.motifs import planted_motifs
-from smcl.persistence import load_concepts, save_concepts
+from smcl.persistence import VERSION, load_concepts, save_concepts
 
 N_S, N_M = 3, 2
 
@@ -174,9 +174,10 @@ def test_exemplars_survive_a_save_and_load(tmp_path, learned):
     _, learner = learned
     path = save_concepts(tmp_path / "lm.npz", learner.long_term, config=learner.config)
     back, header = load_concepts(path)
-    assert header["version"] == 3
+    assert header["version"] == VERSION
     for a, b in zip(learner.long_term, back, strict=True):
         assert len(a.exemplars) == len(b.exemplars) > 0
+        assert a.exemplar_spans == b.exemplar_spans and a.exemplar_starts == b.exemplar_starts
         for x, y in zip(a.exemplars, b.exemplars, strict=True):
             np.testing.assert_array_equal(x, y)
     plain = [concept(7)]  # a concept without exemplars round-trips to none

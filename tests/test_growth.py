@@ -10,7 +10,7 @@ from smcl.concept import Concept
 from smcl.datasets.motifs import planted_motifs
 from smcl.events import Growth
 from smcl.growth import grow
-from smcl.persistence import load_concepts, save_concepts
+from smcl.persistence import VERSION, load_concepts, save_concepts
 
 W_HAT = 8
 PATTERN = 200      # the pattern the instances share
@@ -130,7 +130,7 @@ def test_contexts_survive_a_save_and_load(tmp_path):
     concept, _ = _concept(rng)
     path = save_concepts(tmp_path / "lm.npz", [concept])
     (back,), header = load_concepts(path)
-    assert header["version"] == 3
+    assert header["version"] == VERSION
     assert back.context_spans == concept.context_spans
     for a, b in zip(back.contexts, concept.contexts, strict=True):
         np.testing.assert_array_equal(a, b)
