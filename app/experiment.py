@@ -584,6 +584,7 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
                      "explained": cfg.learner.explained,
                      "split": cfg.learner.split, "split_min": cfg.learner.split_min,
                      "split_depth": cfg.learner.split_depth,
+                     "split_active": cfg.learner.split_active,
                      "exemplar_margin": cfg.learner.exemplar_margin, "grow": cfg.learner.grow,
                      "grow_min": cfg.learner.grow_min, "zeta": cfg.learner.zeta,
                      "alpha": cfg.learner.alpha, "l_min": cfg.learner.l_min,
@@ -708,7 +709,7 @@ def format_table(result: dict) -> str:
         f"memory order: {p.get('memory_order', 'joint')}, "
         f"explained by: {p.get('explained', 'stretch')}, "
         f"split: {p.get('split', False)}"
-        + (f" (from {p['split_min']} exemplars a side"
+        + (f" (from {p['split_min']} exemplars a side, moving from {p.get('split_active', 0.1):g}"
            + (f", depth {p['split_depth']}" if p.get("split_depth") else "")
            + ")"
            if p.get("split") else "")
@@ -864,6 +865,10 @@ def add_arguments(parser) -> None:
                              "--no-split: the paper's concepts never split")
     parser.add_argument("--split-min", type=int, default=d.learner.split_min, metavar="N",
                         help="with --split: exemplars needed on each side of a split")
+    parser.add_argument("--split-active", type=float, default=d.learner.split_active,
+                        metavar="X",
+                        help="with --split: a sensor moves in an instance when its range there "
+                             "is at least X")
     parser.add_argument("--split-depth", type=int, default=d.learner.split_depth, metavar="N",
                         help="with --split: a concept that N splits made splits no more "
                              "(default: no limit)")
@@ -968,6 +973,7 @@ def _config_from_args(args) -> ExperimentConfig:
                                                   memory_order=args.memory_order,
                                                   explained=args.explained,
                                                   split=args.split, split_min=args.split_min,
+                                                  split_active=args.split_active,
                                                   split_depth=args.split_depth),
                             **kwargs)
 
