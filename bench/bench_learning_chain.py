@@ -1,15 +1,18 @@
 """The five lifelong learning sessions of the protocol, replayed through learners of other settings.
 
-``python -m bench.bench_learning_chain [--seeds 0,1] [--config '{"field": value}'] [--refresh]``
+``python -m bench.bench_learning_chain [--seeds 0,1] [--config '{"field": value}'] [--refresh]
+[--learn-minutes M]``
 
 A learning session's stream does not depend on the learner: only Avoid and Wander drive, and the
 learner only reads ``[obs, action]``. So each seed's learning sessions (1, 11, 21, 31, 41 of the
 default protocol: the same world seeds and minutes) are run once in the world and cached in
-``/tmp/smcl_chain_<seed>.npz`` (the vectors and, apart, the ground truth). Then one lifelong
-learner of the default settings and one of ``LearnerConfig(**config)`` read them, and both are
-scored after each session as ``app.experiment`` scores them. It prints, per seed and in total,
-the basic concepts held after each session, the sessions holding all four, and the partial and
-extra concepts each session learned: the config against the default in the same run.
+``/tmp/smcl_chain_<seed>.npz`` (the vectors and, apart, the ground truth; with
+``--learn-minutes M``, M simulated minutes a learning session, in
+``/tmp/smcl_chain_<seed>_<M>min.npz``). Then one lifelong learner of the default settings and
+one of ``LearnerConfig(**config)`` read them, and both are scored after each session as
+``app.experiment`` scores them. It prints, per seed and in total, the basic concepts held after
+each session, the sessions holding all four, and the partial and extra concepts each session
+learned: the config against the default in the same run.
 """
 
 from __future__ import annotations
@@ -36,6 +39,8 @@ def record(cfg, refresh: bool = False, cache: str | None = CACHE) -> dict:
     from bench.bench_world_learning import Tap
 
     path = cache.format(seed=cfg.seed) if cache else None
+    if path and cfg.learn_minutes is not None and cfg.learning_minutes != cfg.minutes:
+        path = path.removesuffix(".npz") + f"_{cfg.learning_minutes:g}min.npz"
     if path and os.path.exists(path) and not refresh:
         z = np.load(path)
         return {k: z[k] for k in z.files}
@@ -111,12 +116,15 @@ def main() -> None:
     parser.add_argument("--seeds", default="0,1")
     parser.add_argument("--config", default="{}", help="LearnerConfig fields, as JSON")
     parser.add_argument("--refresh", action="store_true", help="record the worlds again")
+    parser.add_argument("--learn-minutes", type=float, default=None, metavar="M",
+                        help="simulated minutes of each learning session (default: the "
+                             "protocol's)")
     args, _ = parser.parse_known_args()
     changes = {k: tuple(v) if isinstance(v, list) else v
                for k, v in json.loads(args.config).items()}
     base, other = [], []
     for seed in (int(s) for s in args.seeds.split(",")):
-        cfg = ExperimentConfig(seed=seed, workers=1)
+        cfg = ExperimentConfig(seed=seed, workers=1, learn_minutes=args.learn_minutes)
         data = record(cfg, refresh=args.refresh)
         a = replay(data, cfg.learner, cfg.corner_steps)
         b = replay(data, replace(cfg.learner, **changes), cfg.corner_steps)
