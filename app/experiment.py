@@ -678,6 +678,15 @@ def _learn_chain(cfg: ExperimentConfig, learning: list[int]):
 
 
 # ---------------------------------------------------------------------- the table
+def _split_text(p: dict) -> str:
+    """Return the protocol's split setting as the table header gives it."""
+    if not p.get("split"):
+        return "False"
+    depth = f", depth {p['split_depth']}" if p.get("split_depth") else ""
+    return (f"True (from {p['split_min']} exemplars a side, moving from "
+            f"{p.get('split_active', 0.1):g}{depth})")
+
+
 def format_table(result: dict) -> str:
     """Render the result like the paper's table, beside the paper's figures."""
     p = result["protocol"]
@@ -708,12 +717,7 @@ def format_table(result: dict) -> str:
         f"working memory: {p.get('working_memory', 10)}, "
         f"memory order: {p.get('memory_order', 'joint')}, "
         f"explained by: {p.get('explained', 'stretch')}, "
-        f"split: {p.get('split', False)}"
-        + (f" (from {p['split_min']} exemplars a side, moving from {p.get('split_active', 0.1):g}"
-           + (f", depth {p['split_depth']}" if p.get("split_depth") else "")
-           + ")"
-           if p.get("split") else "")
-        + ", "
+        f"split: {_split_text(p)}, "
         f"corner steps: {p.get('corner_steps', 0)}, seed {p['seed']})",
         "",
         f"{'learning session':>16} {'basic (of 4)':>13} {'extra':>6} {'partial':>8} "

@@ -39,7 +39,7 @@ def record(cfg, refresh: bool = False, cache: str | None = CACHE) -> dict:
     from bench.bench_world_learning import Tap
 
     path = cache.format(seed=cfg.seed) if cache else None
-    if path and cfg.learn_minutes is not None and cfg.learning_minutes != cfg.minutes:
+    if path and cfg.learning_minutes != cfg.minutes:
         path = path.removesuffix(".npz") + f"_{cfg.learning_minutes:g}min.npz"
     if path and os.path.exists(path) and not refresh:
         z = np.load(path)

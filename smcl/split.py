@@ -69,12 +69,17 @@ class SplitPlan:
     leaving: tuple[int, ...]
 
 
+def _instance_rows(concept: Concept, i: int) -> tuple[int, int]:
+    """Return the rows ``(r0, r1)`` of exemplar `i` that are its instance (as far as it reaches)."""
+    start, (s, t) = concept.exemplar_starts[i], concept.exemplar_spans[i]
+    return max(0, s - start), min(concept.exemplars[i].shape[0], t - start)
+
+
 def _cores(concept: Concept) -> list[np.ndarray | None]:
     """Each exemplar's rows that are its instance (as far as the exemplar reaches), or None."""
     out: list[np.ndarray | None] = []
-    for ex, start, (s, t) in zip(concept.exemplars, concept.exemplar_starts,
-                                 concept.exemplar_spans, strict=True):
-        r0, r1 = max(0, s - start), min(ex.shape[0], t - start)
+    for i, ex in enumerate(concept.exemplars):
+        r0, r1 = _instance_rows(concept, i)
         out.append(ex[r0:r1] if r1 - r0 >= 2 else None)
     return out
 
@@ -112,12 +117,12 @@ def plan_split(concept: Concept, n_sensors: int, *, active: float, still: float,
 
 def _placed(concept: Concept, i: int) -> np.ndarray:
     """Exemplar `i`'s instance at the concept's length, all dimensions, NaN where it is not kept."""
-    ex, start = concept.exemplars[i], concept.exemplar_starts[i]
-    s, t = concept.exemplar_spans[i]
+    ex, (s, t) = concept.exemplars[i], concept.exemplar_spans[i]
+    lead = s - concept.exemplar_starts[i]  # the instance's first row in the exemplar
     rows = np.full((t - s, ex.shape[1]), np.nan)
-    r0, r1 = max(0, s - start), min(ex.shape[0], t - start)
+    r0, r1 = _instance_rows(concept, i)
     if r1 > r0:
-        rows[r0 - (s - start):r1 - (s - start)] = ex[r0:r1]
+        rows[r0 - lead:r1 - lead] = ex[r0:r1]
     return resample(rows, concept.length) if rows.shape[0] != concept.length else rows
 
 
@@ -167,7 +172,7 @@ def split(concept: Concept, plan: SplitPlan, *, new_id: int, born: int) -> Conce
     fallback[:, old] = concept.center
     center = _fill(_mean(inst), fallback)
     pairs = [_distance(inst[a], inst[b]) for a in range(len(go)) for b in range(a + 1, len(go))]
-    pairs = np.array([p for p in pairs if np.isfinite(p)]) if pairs else np.array([])
+    pairs = np.array([p for p in pairs if np.isfinite(p)])
     spans = {concept.exemplar_spans[i] for i in go}
     child = Concept(
         id=new_id, center=center, dims=dims,
