@@ -12,8 +12,9 @@ sessions), and a wrong step gets one cause (`cause`):
 - ``right type idle``: some concept does, but none of them is active;
 - ``nearer over 1 s``: an active concept of the right type exists, but the recogniser's last
   second of sensors is nearer (by more than the tie tolerance) than any of theirs;
-- ``lost over 2 s`` / ``lost over 4 s``: tied over the last second, and the lookback found the
-  recogniser nearer over the longer stretch;
+- ``lost over m s``, for each ``m`` of the behaviors' lookback (default 2): tied over the last
+  second, and the lookback found the recogniser nearer over the last ``m`` track lengths (``m``
+  seconds at the default track length);
 - ``tied to the end``: tied through the lookback; the tie-break (share, then count) chose.
 
 Beside it, the steps whose last second ties concepts of different labels (``mixed ties``): how
@@ -38,28 +39,40 @@ from dataclasses import dataclass
 from app.behaviors import Avoid, Wander
 from app.experiment import ExperimentConfig, RecognitionLog, _learn_chain, session_seed
 from app.session import Session
-from smcl.concept_behavior import ConceptBehavior, distance_of
+from smcl.concept_behavior import ConceptBehavior, ConceptBehaviorConfig, distance_of
 
-CAUSES = ("right", "type not learned", "right type idle", "nearer over 1 s", "lost over 2 s",
-          "lost over 4 s", "tied to the end")
+
+def causes(lookback=None) -> tuple[str, ...]:
+    """Return the causes a step can get with the behaviors' `lookback`, ``"right"`` first.
+
+    None: the default lookback (`ConceptBehaviorConfig.lookback`).
+    """
+    lookback = ConceptBehaviorConfig().lookback if lookback is None else lookback
+    return ("right", "type not learned", "right type idle", "nearer over 1 s",
+            *(f"lost over {m} s" for m in lookback), "tied to the end")
+
+
+CAUSES = causes()  # with the default lookback
 
 
 @dataclass(frozen=True)
 class Active:
-    """One active concept behavior at one step: its distances over 1, 2 and 4 track lengths."""
+    """One active concept behavior at one step: its distances over 1 and the lookback's lengths."""
 
     name: str
-    d: tuple  # (d over 1 s, over 2 s or None, over 4 s or None)
+    d: tuple  # (d over 1 track length, then over each m of the lookback, None where unknown)
     n: int
 
 
 def cause(truth: str, winner: str, active: list[Active], labels: dict[str, str],
-          tie: float) -> str:
+          tie: float, lookback=None) -> str:
     """Return why the step was recognised wrong (or ``"right"``); see the module docstring.
 
     `active` in the behaviors' order, `labels` every concept behavior's label (active or not),
-    `tie` the recognition's tie tolerance.
+    `tie` the recognition's tie tolerance, `lookback` the behaviors' (``Active.d`` holds one
+    distance for each of its lengths after the 1-s one; None: the default lookback).
     """
+    lookback = ConceptBehaviorConfig().lookback if lookback is None else lookback
     if labels[winner] == truth:
         return "right"
     if truth not in labels.values():
@@ -71,9 +84,9 @@ def cause(truth: str, winner: str, active: list[Active], labels: dict[str, str],
     best = min(right, key=lambda a: a.d[0])
     if best.d[0] > won.d[0] + tie:
         return "nearer over 1 s"
-    for j, what in ((1, "lost over 2 s"), (2, "lost over 4 s")):
+    for j, m in enumerate(lookback, start=1):
         if best.d[j] is not None and won.d[j] is not None and best.d[j] > won.d[j] + tie:
-            return what
+            return f"lost over {m} s"
     return "tied to the end"
 
 
@@ -93,8 +106,8 @@ class StepLog(RecognitionLog):
         for b in self.behaviors:
             if b.activation > self.floor:
                 d1 = distance_of(b.activation)
-                active.append(Active(b.name, (d1, b.distance_over(2), b.distance_over(4)),
-                                     int(getattr(b.concept, "n", 1))))
+                longer = tuple(b.distance_over(m) for m in b.config.lookback)
+                active.append(Active(b.name, (d1, *longer), int(getattr(b.concept, "n", 1))))
         self.rows.append((truth, winner.name, active))
 
 
@@ -119,9 +132,7 @@ def anatomy(cfg: ExperimentConfig, offsets=(2, 6), workers: int = 2) -> dict:
     Returns ``{"causes": Counter, "confusion": Counter of (truth, label, cause), "steps",
     "mixed", "mixed_right", "mixed_could", "paper_right", "labels": {block: labels}}``.
     """
-    if max(cfg.behavior.lookback, default=1) < 4:
-        raise ValueError("the anatomy reads distances over 2 and 4 track lengths: "
-                         f"the behaviors' lookback must reach 4, got {cfg.behavior.lookback}")
+    lookback = cfg.behavior.lookback
     blocks, jobs = {}, []
     for outcome in _learn_chain(cfg, cfg.learning_sessions):
         blocks[outcome.session] = {f"concept-{s.id}": s.label for s in outcome.scores}
@@ -141,7 +152,7 @@ def anatomy(cfg: ExperimentConfig, offsets=(2, 6), workers: int = 2) -> dict:
     for session, rows in results:
         labels = blocks[cfg.block_of(session)]
         for truth, winner, active in rows:
-            why = cause(truth, winner, active, labels, tie)
+            why = cause(truth, winner, active, labels, tie, lookback)
             out["causes"][why] += 1
             out["confusion"][(truth, labels[winner], why)] += 1
             out["steps"] += 1

@@ -121,7 +121,9 @@ class ConceptBehaviorConfig:
         ``m * track_length`` samples, for each ``m`` in turn (in the order given), before the
         prior decides among those still tied. ``()`` (the reading before): the prior alone.
         Only tracking behaviors on exemplars can look back; a length that one of the tied
-        behaviors cannot give is skipped. Default ``(2, 4)``: 2 s, then 4 s. Measured:
+        behaviors cannot give is skipped. Default ``(2,)``: 2 s (since session 20; ``(2, 4)``,
+        2 s then 4 s, before: a corner concept holds the wall following before and after its
+        turn, and over 4 s the turn it holds wins it the wall steps after a turn). Measured:
         docs/experiment.md.
     tie : float
         Mean distances within this of the least count as tied (default 1e-3). Steady wall
@@ -179,7 +181,7 @@ class ConceptBehaviorConfig:
     track_length: int = 20
     model: str = "exemplars"
     prior: float = 1e-5
-    lookback: tuple[int, ...] = (2, 4)
+    lookback: tuple[int, ...] = (2,)
     tie: float = 1e-3
     tie_break: str = "share"
     share_margin: int = 50

@@ -19,10 +19,10 @@ def test_the_old_paths_run_the_learner_to_the_same_kind_of_result():
 
 
 # ---------------------------------------------------------------- the recognition anatomy
-def _active(name, d1, d2=None, d4=None, n=3):
+def _active(name, d1, *longer, n=3):
     from bench.bench_recognition_anatomy import Active
 
-    return Active(name, (d1, d2, d4), n)
+    return Active(name, (d1, *longer), n)
 
 
 def test_each_wrong_step_gets_the_cause_that_decided_it():
@@ -31,23 +31,36 @@ def test_each_wrong_step_gets_the_cause_that_decided_it():
     labels = {"a": "wall", "b": "corner", "c": "cube"}
     tie = 1e-3
     wall, corner = _active("a", 0.2, 0.3, 0.4), _active("b", 0.1, 0.2, 0.3)
-    assert cause("corner", "b", [wall, corner], labels, tie) == "right"
-    assert cause("cylinder", "b", [wall, corner], labels, tie) == "type not learned"
-    assert cause("cube", "b", [wall, corner], labels, tie) == "right type idle"
-    assert cause("wall", "b", [wall, corner], labels, tie) == "nearer over 1 s"
+
+    def why(truth, active, lookback=(2, 4), labels=labels):
+        return cause(truth, "b", active, labels, tie, lookback)
+
+    assert why("corner", [wall, corner]) == "right"
+    assert why("cylinder", [wall, corner]) == "type not learned"
+    assert why("cube", [wall, corner]) == "right type idle"
+    assert why("wall", [wall, corner]) == "nearer over 1 s"
     # tied over 1 s, the lookback chose the wrong one over 2 s, or only over 4 s
-    assert cause("wall", "b", [_active("a", 0.1, 0.3, 0.4), corner], labels, tie) == (
-        "lost over 2 s")
-    assert cause("wall", "b", [_active("a", 0.1, 0.2, 0.4), corner], labels, tie) == (
-        "lost over 4 s")
-    assert cause("wall", "b", [_active("a", 0.1, 0.2, 0.3), corner], labels, tie) == (
-        "tied to the end")
+    assert why("wall", [_active("a", 0.1, 0.3, 0.4), corner]) == "lost over 2 s"
+    assert why("wall", [_active("a", 0.1, 0.2, 0.4), corner]) == "lost over 4 s"
+    assert why("wall", [_active("a", 0.1, 0.2, 0.3), corner]) == "tied to the end"
     # a lookback length some behavior cannot give yet is skipped, as recognise skips it
-    assert cause("wall", "b", [_active("a", 0.1, None, 0.4), corner], labels, tie) == (
-        "lost over 4 s")
+    assert why("wall", [_active("a", 0.1, None, 0.4), corner]) == "lost over 4 s"
     # the best concept of the right type is the one compared
-    assert cause("wall", "b", [_active("x", 0.5), _active("a", 0.1, 0.2, 0.3), corner],
-                 {**labels, "x": "wall"}, tie) == "tied to the end"
+    assert why("wall", [_active("x", 0.5), _active("a", 0.1, 0.2, 0.3), corner],
+               labels={**labels, "x": "wall"}) == "tied to the end"
+    # the default lookback, 2 s alone: lost over 2 s, or tied to the end (4 s is never asked)
+    assert cause("wall", "b", [_active("a", 0.1, 0.3), _active("b", 0.1, 0.2)], labels,
+                 tie) == "lost over 2 s"
+    assert cause("wall", "b", [_active("a", 0.1, 0.2), _active("b", 0.1, 0.2)], labels,
+                 tie) == "tied to the end"
+
+
+def test_the_causes_follow_the_lookback():
+    from bench.bench_recognition_anatomy import CAUSES, causes
+
+    assert causes((2, 4))[4:] == ("lost over 2 s", "lost over 4 s", "tied to the end")
+    assert causes(())[3:] == ("nearer over 1 s", "tied to the end")
+    assert CAUSES == causes()
 
 
 def test_the_anatomy_counts_the_protocols_own_recognition():

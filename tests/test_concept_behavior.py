@@ -121,11 +121,13 @@ def test_recognise_weighs_the_prior_against_the_distance():
 def test_recognise_looks_back_on_near_ties_only():
     """Within `tie` over the last second the 2 s distance decides, then 4 s, then the prior.
 
-    With ``tie_break="count"`` (the default before): the prior alone after the lookback.
+    With ``lookback=(2, 4)`` (the default before session 20) and ``tie_break="count"`` (the
+    default before session 9): the prior alone after the lookback.
     """
-    def stub(cid, d, n, over=None, tie=1e-3, share_margin=50):
+    def stub(cid, d, n, over=None, tie=1e-3, share_margin=50, lookback=(2, 4)):
         over = over or {}
-        config = ConceptBehaviorConfig(tie=tie, tie_break="count", share_margin=share_margin)
+        config = ConceptBehaviorConfig(tie=tie, tie_break="count", share_margin=share_margin,
+                                       lookback=lookback)
         return SimpleNamespace(activation=activation_of(d), concept=SimpleNamespace(id=cid, n=n),
                                config=config, distance_over=lambda m: over.get(m))
 
@@ -145,6 +147,11 @@ def test_recognise_looks_back_on_near_ties_only():
     # a length one tied behavior cannot give is skipped: 4 s decides
     a, b = stub(1, 0.0, 50, {4: 0.3}), stub(2, 0.0, 2, {2: 0.0, 4: 0.2})
     assert recognise([a, b], floor=0.1) is b
+    # the default lookback, 2 s alone: tied at 1 s and 2 s, the prior decides whatever 4 s says
+    assert ConceptBehaviorConfig().lookback == (2,)
+    a, b = (stub(1, 0.0, 50, {2: 0.01, 4: 0.3}, lookback=(2,)),
+            stub(2, 0.0, 2, {2: 0.0105, 4: 0.2}, lookback=(2,)))
+    assert recognise([a, b], floor=0.1) is a
     with pytest.raises(ConfigError, match="share one prior"):
         recognise([stub(1, 0.0, 1), stub(2, 0.0, 1, tie=1e-9)], floor=0.1)
     with pytest.raises(ConfigError, match="share_margin"):  # shares over other stretches

@@ -207,7 +207,8 @@ def test_a_behavior_picks_up_an_exemplar_its_concept_gains():
         b.step(v, 0.0)
     c.add_exemplar(old, limit=4)
     b.step(new[120, :N_S], 0.0)
-    assert b.distance_over(4) == pytest.approx(0.0, abs=1e-12)
+    reach = max(b.config.lookback)
+    assert b.distance_over(reach) == pytest.approx(0.0, abs=1e-12)
 
 
 def test_keeping_exemplars_changes_no_decision_of_the_learner(learned):
@@ -309,7 +310,7 @@ def test_ties_over_the_last_second_are_broken_by_looking_further_back():
 def test_the_share_tie_break_gives_a_state_to_the_concept_that_lives_in_it():
     """Two concepts hold steady following exactly; one only passes through it (a corner).
 
-    Over the last 1, 2 and 4 s both are at distance 0, so the lookback cannot part them. The
+    Over the last 1 and 2 s both are at distance 0, so the lookback cannot part them. The
     count gives the state to the concept met more often (the corner one here); the share to
     the one whose exemplars are mostly that state.
     """
@@ -329,7 +330,8 @@ def test_the_share_tie_break_gives_a_state_to_the_concept_that_lives_in_it():
             for b in bs:
                 b.step(np.array([0.3, 0.0, 0.0]), 0.0)
         assert [b.activation for b in bs] == [0.5, 0.5]
-        assert [b.distance_over(4) for b in bs] == [0.0, 0.0]
+        assert [b.distance_over(m) for b in bs for m in config.lookback] == [0.0] * 2 * len(
+            config.lookback)
         share = [b.share_within(1e-3) for b in bs]
         assert share[0] == 1.0 and 0.5 < share[1] < 1.0
         winners[tie_break] = recognise(bs, floor=0.1).concept.id

@@ -330,7 +330,7 @@ def test_recognition_flags_reach_the_behaviors_config():
     parser = argparse.ArgumentParser()
     experiment.add_arguments(parser)
     default = experiment.config_from_args(parser.parse_args([])).behavior
-    assert (default.lookback, default.tie) == ((2, 4), 1e-3)
+    assert (default.lookback, default.tie) == ((2,), 1e-3)
     paper = experiment.config_from_args(
         parser.parse_args(["--prior", "0", "--lookback", "none"])).behavior
     assert (paper.prior, paper.lookback) == (0.0, ())
