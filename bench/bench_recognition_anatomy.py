@@ -41,13 +41,11 @@ from app.experiment import ExperimentConfig, RecognitionLog, _learn_chain, sessi
 from app.session import Session
 from smcl.concept_behavior import ConceptBehavior, ConceptBehaviorConfig, distance_of
 
+DEFAULT_LOOKBACK = ConceptBehaviorConfig().lookback
 
-def causes(lookback=None) -> tuple[str, ...]:
-    """Return the causes a step can get with the behaviors' `lookback`, ``"right"`` first.
 
-    None: the default lookback (`ConceptBehaviorConfig.lookback`).
-    """
-    lookback = ConceptBehaviorConfig().lookback if lookback is None else lookback
+def causes(lookback=DEFAULT_LOOKBACK) -> tuple[str, ...]:
+    """Return the causes a step can get with the behaviors' `lookback`, ``"right"`` first."""
     return ("right", "type not learned", "right type idle", "nearer over 1 s",
             *(f"lost over {m} s" for m in lookback), "tied to the end")
 
@@ -65,14 +63,13 @@ class Active:
 
 
 def cause(truth: str, winner: str, active: list[Active], labels: dict[str, str],
-          tie: float, lookback=None) -> str:
+          tie: float, lookback=DEFAULT_LOOKBACK) -> str:
     """Return why the step was recognised wrong (or ``"right"``); see the module docstring.
 
     `active` in the behaviors' order, `labels` every concept behavior's label (active or not),
     `tie` the recognition's tie tolerance, `lookback` the behaviors' (``Active.d`` holds one
-    distance for each of its lengths after the 1-s one; None: the default lookback).
+    distance for each of its lengths after the 1-s one).
     """
-    lookback = ConceptBehaviorConfig().lookback if lookback is None else lookback
     if labels[winner] == truth:
         return "right"
     if truth not in labels.values():
