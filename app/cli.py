@@ -2,7 +2,8 @@
 
 ``smcl run`` runs one learning session in the e-puck world and logs it to rerun; ``smcl learn``
 runs the learner over a recorded sensorimotor stream (npz or CSV, from the simulator or a real
-robot); ``smcl experiment`` runs the paper's protocol; ``smcl view`` opens a saved recording;
+robot); ``smcl experiment`` runs the paper's protocol; ``smcl summary`` gives the figures over
+several seeds' runs of it; ``smcl view`` opens a saved recording;
 ``smcl version`` prints the version. ``smcl run`` follows rerun's
 example skeleton (``rr.script_add_args`` / ``rr.script_setup`` / ``rr.script_teardown``), with two
 changes that this machine needs: ``--serve`` binds the web viewer to 127.0.0.1 (rerun's own
@@ -144,6 +145,13 @@ def _parser() -> argparse.ArgumentParser:
                     "and print the table beside the paper's figures.")
     add_arguments(experiment)
 
+    from app.summary import add_arguments as add_summary_arguments
+    summary = sub.add_parser(
+        "summary", help="figures over several seeds' smcl experiment --json files",
+        description="Read the --json files of smcl experiment runs that differ only in their "
+                    "seed; print one row a seed, the mean recognition with its 95 % confidence "
+                    "interval over seeds, and the paper's and the issue's targets.")
+    add_summary_arguments(summary)
     view = sub.add_parser(
         "view", help="open a saved .rrd recording",
         description="Open a saved recording: the native viewer where a display exists, "
@@ -189,7 +197,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     from smcl.errors import SmclError
 
-    commands = {"run": run, "learn": learn, "experiment": experiment, "view": view}
+    commands = {"run": run, "learn": learn, "experiment": experiment, "summary": summary,
+                "view": view}
     try:
         return commands[args.command](args)
     except (RunError, SmclError) as exc:
@@ -804,6 +813,18 @@ def experiment(args: argparse.Namespace) -> int:
                       "session's concepts)")
         print(f"\nsmcl experiment: interrupted; {where}", file=sys.stderr, flush=True)
         return 130
+
+
+# ---------------------------------------------------------------------------------------------
+# smcl summary
+
+
+def summary(args: argparse.Namespace) -> int:
+    """Run ``smcl summary`` (`app.summary.main`)."""
+    from app.summary import main as summary_main
+
+    _check_output(args.json, "--json")
+    return summary_main(args)
 
 
 # ---------------------------------------------------------------------------------------------
