@@ -111,3 +111,17 @@ def test_a_file_that_is_not_a_run_is_named(runs, tmp_path):
         load_runs([tmp_path / "missing.json"])
     with pytest.raises(InputError, match="no runs"):
         summarize([])
+
+
+def test_the_results_in_the_docs_summarise_to_their_summary():
+    """docs/results/*/: the runs the docs quote, and their summary, agree with each other."""
+    from tests.conftest import REPO
+
+    folders = sorted(p.parent for p in (REPO / "docs" / "results").glob("*/summary.json"))
+    assert folders, "no docs/results/*/summary.json"
+    for folder in folders:
+        runs = sorted(folder.glob("seed-*.json"))
+        summary = summarize(load_runs(runs), names=[p.name for p in runs])
+        assert json.loads(json.dumps(summary)) == json.loads(
+            (folder / "summary.json").read_text()), f"{folder}: rerun smcl summary"
+        assert summary["seeds"] == [int(p.stem.removeprefix("seed-")) for p in runs]
