@@ -7,7 +7,9 @@ seed beside the figures over all of them: the mean recognition with a 95 % confi
 over seeds (Student's t), recognition pooled over every scored step, the learning sessions that
 hold all four basic concepts, partial and extra concepts a learning session, how often a partial
 concept is recognised over its full one, and the wall time, against the paper's figures and the
-issue's targets. ``--json PATH`` writes the same as JSON.
+issue's targets. ``--against BASE.json ...`` compares them seed by seed with baseline runs of
+another protocol (the mean change with a paired 95 % confidence interval, the seeds higher and
+lower). ``--json PATH`` writes the same as JSON.
 
 Runs of different protocols are refused, naming the settings that differ (``workers`` may
 differ: it changes the wall time, never a result), and so is a seed given twice.
@@ -232,7 +234,7 @@ def format_summary(summary: dict) -> str:
                     ci is not None and ci[0] >= paper["accuracy"]),
             _target("recognition at least 95 %", "", _percent(rec["mean"]),
                     rec["mean"] >= TARGET_ACCURACY,
-                    ci is not None and ci[0] >= TARGET_ACCURACY),
+                    None if ci is None else ci[0] >= TARGET_ACCURACY),
             _target("all four basics in every session", "5 of 5",
                     f"{summary['all_four']} of {n_sessions}",
                     summary["all_four"] == n_sessions, None),
@@ -264,20 +266,116 @@ def write_json(summary: dict, path) -> None:
     Path(path).write_text(json.dumps(summary, indent=2) + "\n")
 
 
+def compare(summary: dict, baseline: dict) -> dict:
+    """Return the paired comparison of two summaries (`summarize`) over their common seeds.
+
+    Per seed the change in recognition; over the seeds scored in both, the mean change with its
+    95 % confidence interval (a paired Student's t) and on how many seeds it is higher, lower or
+    the same; the learning figures of both over the common seeds; and the protocol settings in
+    which the two differ.
+
+    Raises
+    ------
+    InputError
+        If the two have no seed in common.
+    """
+    ours = {r["seed"]: r for r in summary["runs"]}
+    theirs = {r["seed"]: r for r in baseline["runs"]}
+    common = sorted(ours.keys() & theirs.keys())
+    if not common:
+        raise InputError(f"no seed in common: {sorted(ours)} against {sorted(theirs)}")
+    rows = []
+    for seed in common:
+        a, b = ours[seed]["accuracy"], theirs[seed]["accuracy"]
+        rows.append({"seed": seed, "accuracy": a, "against": b,
+                     "change": a - b if a is not None and b is not None else None,
+                     "all_four": ours[seed]["all_four"],
+                     "all_four_against": theirs[seed]["all_four"],
+                     "partial": ours[seed]["partial"],
+                     "partial_against": theirs[seed]["partial"]})
+    changes = [r["change"] for r in rows if r["change"] is not None]
+    keys = summary["protocol"].keys() | baseline["protocol"].keys()
+    sessions = sum(ours[s]["sessions"] for s in common)
+    return {
+        "seeds": common,
+        "only_here": sorted(ours.keys() - theirs.keys()),
+        "only_against": sorted(theirs.keys() - ours.keys()),
+        "differ": {k: [summary["protocol"].get(k), baseline["protocol"].get(k)]
+                   for k in sorted(keys)
+                   if summary["protocol"].get(k) != baseline["protocol"].get(k)},
+        "rows": rows,
+        "change": {"mean": float(np.mean(changes)) if changes else None,
+                   "ci95": _interval(changes),
+                   "higher": sum(c > 0 for c in changes), "lower": sum(c < 0 for c in changes),
+                   "same": sum(c == 0 for c in changes)},
+        "mean": float(np.mean([r["accuracy"] for r in rows if r["change"] is not None]))
+        if changes else None,
+        "mean_against": float(np.mean([r["against"] for r in rows if r["change"] is not None]))
+        if changes else None,
+        "learning_sessions": sessions,
+        "all_four": [sum(r["all_four"] for r in rows), sum(r["all_four_against"] for r in rows)],
+        "partial_per_session": [sum(r["partial"] for r in rows) / sessions,
+                                sum(r["partial_against"] for r in rows) / sessions],
+    }
+
+
+def format_comparison(comparison: dict) -> str:
+    """Return the comparison as text: a row a common seed, then the mean change."""
+    c = comparison
+    differ = "; ".join(f"{k}: {here!r} against {there!r}"
+                       for k, (here, there) in c["differ"].items()) or "none"
+    lines = ["", f"against the baseline runs (settings that differ: {differ})", "",
+             "seed  recognition      against     change  all four, against  partial, against"]
+    for r in c["rows"]:
+        change = "-" if r["change"] is None else f"{100 * r['change']:+.2f}"
+        lines.append(f"{r['seed']:4d}  {_percent(r['accuracy'], 2):>11}  "
+                     f"{_percent(r['against'], 2):>11}  {change:>9}  "
+                     f"{r['all_four']:>8} / {r['all_four_against']:<8}  "
+                     f"{r['partial']:>7} / {r['partial_against']}")
+    ch = c["change"]
+    if ch["mean"] is not None:
+        ci = ch["ci95"]
+        lines += ["", f"recognition {_percent(c['mean'], 2)} against "
+                  f"{_percent(c['mean_against'], 2)} over {len(c['seeds'])} seeds: "
+                  f"{100 * ch['mean']:+.2f} points"
+                  + (f" (95 % CI {100 * ci[0]:+.2f} to {100 * ci[1]:+.2f}, paired)" if ci else "")
+                  + f", higher on {ch['higher']}, lower on {ch['lower']}, the same on "
+                  f"{ch['same']}"]
+    n = c["learning_sessions"]
+    lines += [f"all four basics in {c['all_four'][0]} of {n} learning sessions against "
+              f"{c['all_four'][1]}; partial a session {c['partial_per_session'][0]:.2f} against "
+              f"{c['partial_per_session'][1]:.2f}"]
+    for key, name in (("only_here", "only in these runs"),
+                      ("only_against", "only in the baseline")):
+        if c[key]:
+            lines.append(f"seeds {name}, left out: {', '.join(map(str, c[key]))}")
+    return "\n".join(lines)
+
+
 def add_arguments(parser) -> None:
     """Add the ``smcl summary`` flags to `parser`."""
     parser.add_argument("runs", nargs="+", metavar="RUN.json",
                         help="the --json files of smcl experiment runs of one protocol, one a "
                              "seed")
+    parser.add_argument("--against", nargs="+", metavar="RUN.json", default=None,
+                        help="baseline runs (one protocol, which may differ from the runs'): "
+                             "also compare the two seed by seed")
     parser.add_argument("--json", metavar="PATH", default=None,
-                        help="also write the summary to PATH as JSON")
+                        help="also write the summary (and the comparison) to PATH as JSON")
 
 
 def main(args) -> int:
     """Run ``smcl summary``."""
     runs = load_runs(args.runs)
     summary = summarize(runs, names=args.runs)
+    comparison = None
+    if args.against:
+        baseline = summarize(load_runs(args.against), names=args.against)
+        comparison = compare(summary, baseline)
     print(format_summary(summary))
+    if comparison is not None:
+        print(format_comparison(comparison))
+        summary = {**summary, "against": comparison}
     if args.json:
         write_json(summary, args.json)
         print(f"\nwrote {args.json}")

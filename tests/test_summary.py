@@ -7,7 +7,7 @@ import subprocess
 import pytest
 from scipy import stats
 
-from app.summary import load_runs, summarize
+from app.summary import compare, load_runs, summarize
 from smcl.errors import InputError
 from tests.conftest import SMCL, smcl_env
 
@@ -125,3 +125,46 @@ def test_the_results_in_the_docs_summarise_to_their_summary():
         assert json.loads(json.dumps(summary)) == json.loads(
             (folder / "summary.json").read_text()), f"{folder}: rerun smcl summary"
         assert summary["seeds"] == [int(p.stem.removeprefix("seed-")) for p in runs]
+
+
+def test_against_compares_seed_by_seed_with_runs_of_another_rule(runs, tmp_path):
+    # seeds 1 and 3 again with the paper's most-active rule: the same learning, other winners
+    other = []
+    for seed in (1, 3):
+        path = tmp_path / f"paper{seed}.json"
+        done = subprocess.run([*SMCL, "experiment", "--sessions", "2", "--learn-every", "2",
+                               "--minutes", "4", "--seed", str(seed), "--prior", "0",
+                               "--lookback", "none", "--json", str(path)],
+                              cwd=tmp_path, env=smcl_env(), capture_output=True, text=True,
+                              timeout=300)
+        assert done.returncode == 0, done.stderr
+        other.append(path)
+    done, summary = _summary(runs, tmp_path, "--against", *map(str, other))
+    assert done.returncode == 0, done.stderr
+    c = summary["against"]
+    assert c["seeds"] == [1, 3] and c["only_here"] == [0] and c["only_against"] == []
+    assert c["differ"] == {"lookback": [[2], []], "prior": [1e-05, 0.0]}
+    ours = {json.loads(p.read_text())["protocol"]["seed"]: json.loads(p.read_text())
+            for p in runs}
+    theirs = [json.loads(p.read_text()) for p in other]
+    changes = []
+    for row, base in zip(c["rows"], theirs, strict=True):
+        a = ours[row["seed"]]["recognition"]["accuracy"]
+        b = base["recognition"]["accuracy"]
+        assert (row["accuracy"], row["against"]) == (a, b)
+        assert row["change"] == pytest.approx(a - b)
+        changes.append(a - b)
+        # the rule changes no activation: the learning is the same
+        assert row["all_four"] == row["all_four_against"]
+        assert row["partial"] == row["partial_against"]
+    assert c["change"]["mean"] == pytest.approx(sum(changes) / 2)
+    assert c["change"]["higher"] + c["change"]["lower"] + c["change"]["same"] == 2
+    assert "settings that differ: lookback: [2] against []; prior: 1e-05 against 0.0" in \
+        done.stdout
+    assert "seeds only in these runs, left out: 0" in done.stdout
+    with pytest.raises(InputError, match=r"no seed in common: \[0\] against \[1, 3\]"):
+        compare(summarize(load_runs([runs[0]])), summarize(load_runs(other)))
+    # against itself: no change on any seed
+    done, summary = _summary(runs, tmp_path, "--against", *map(str, runs))
+    c = summary["against"]
+    assert c["change"]["mean"] == 0.0 and c["change"]["same"] == 2 and c["differ"] == {}
