@@ -45,6 +45,7 @@ import numpy as np
 from app.behaviors import Avoid, Wander
 from app.scoring import (
     CORNER_STEPS,
+    LABEL_VOTES,
     TYPES,
     Recognition,
     categorise,
@@ -121,6 +122,9 @@ class ExperimentConfig:
     corner_steps : int
         Scoring only: how many steps at a corner make a stretch a corner's (`app.scoring`,
         corner passages; default 20 = 1 s). 0 is the reading before: every step its own type.
+    label_vote : {"steps", "occurrences"}
+        Scoring only: how a concept's occurrences vote for its label (`app.scoring.score_concept`):
+        each with its in-range steps (default), or one vote each for its majority type.
     save_dir : str or None
         Where to write one rerun recording per session (``session-NN.rrd``); None: none.
     workers : int
@@ -143,6 +147,7 @@ class ExperimentConfig:
     defer_length: float = 0.9
     adapt: bool = False
     corner_steps: int = CORNER_STEPS
+    label_vote: str = "steps"
     save_dir: str | None = None
     workers: int = field(default_factory=lambda: max(1, min(2, os.cpu_count() or 1)))
     learner: LearnerConfig = field(default_factory=LearnerConfig)
@@ -169,6 +174,9 @@ class ExperimentConfig:
         if (isinstance(self.corner_steps, bool) or not isinstance(self.corner_steps, int)
                 or self.corner_steps < 0):
             raise ConfigError(f"corner_steps must be an integer >= 0, got {self.corner_steps!r}")
+        if self.label_vote not in LABEL_VOTES:
+            raise ConfigError(f"label_vote must be one of {LABEL_VOTES}, got "
+                              f"{self.label_vote!r}")
         if self.memory not in MEMORY_MODES:
             raise ConfigError(f"memory must be one of {MEMORY_MODES}, got {self.memory!r}")
         if self.part_ratio is not None and (
@@ -350,22 +358,24 @@ def _learn(cfg: ExperimentConfig, session: int, learner: ConceptLearner | None =
     met = interactions(truth.kinds[first:], truth.things[first:], truth.in_range[first:],
                        corner_steps=cfg.corner_steps)
     summary["met"] = {k: sum(i.kind == k for i in met) for k in TYPES}
-    return learner, truth, summary, score_long_term(learner, truth, cfg.corner_steps)
+    return learner, truth, summary, score_long_term(learner, truth, cfg.corner_steps,
+                                                    cfg.label_vote)
 
 
 def score_long_term(learner: ConceptLearner, truth: TruthLog,
-                    corner_steps: int = CORNER_STEPS) -> list:
+                    corner_steps: int = CORNER_STEPS, label_vote: str = "steps") -> list:
     """Label and categorise the learner's long-term concepts against the truth of its stream."""
-    return score_concepts(learner.long_term, truth, corner_steps)
+    return score_concepts(learner.long_term, truth, corner_steps, label_vote)
 
 
-def score_concepts(concepts, truth: TruthLog, corner_steps: int = CORNER_STEPS) -> list:
+def score_concepts(concepts, truth: TruthLog, corner_steps: int = CORNER_STEPS,
+                   label_vote: str = "steps") -> list:
     """Label and categorise concepts against the truth of the stream they were learned from."""
     kinds, in_range = truth.kinds, truth.in_range
     inters = interactions(kinds, truth.things, in_range, corner_steps=corner_steps)
     return categorise([
         score_concept(c.id, c.occurrences, kinds, in_range, inters, n=c.n, length=c.length,
-                      corner_steps=corner_steps)
+                      corner_steps=corner_steps, vote=label_vote)
         for c in concepts
     ])
 
@@ -399,7 +409,7 @@ def _outcome(cfg: ExperimentConfig, session: int, learner: ConceptLearner, truth
         concepts, merged = merge_subsumed(raw, n_dims=lc.n_dims, level=lc.match_level,
                                           stretches=lc.match_stretches,
                                           part_ratio=cfg.part_ratio)
-    used = score_concepts(concepts, truth, cfg.corner_steps) if merged else scores
+    used = score_concepts(concepts, truth, cfg.corner_steps, cfg.label_vote) if merged else scores
     parts = (find_parts(concepts, cfg.learner.n_sensors, containment=cfg.containment,
                         length_ratio=cfg.defer_length) if cfg.defer_parts else {})
     return Learned(session, concepts, used, raw, scores, merged, summary, parts)
@@ -588,7 +598,8 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
                      "exemplar_margin": cfg.learner.exemplar_margin, "grow": cfg.learner.grow,
                      "grow_min": cfg.learner.grow_min, "zeta": cfg.learner.zeta,
                      "alpha": cfg.learner.alpha, "l_min": cfg.learner.l_min,
-                     "corner_steps": cfg.corner_steps, "workers": cfg.workers},
+                     "corner_steps": cfg.corner_steps, "label_vote": cfg.label_vote,
+                     "workers": cfg.workers},
         "learning_sessions": rows,
         "recognition": rec,
         "partial_over_full": {"steps": partial_over_full, "contested_steps": contested,
@@ -718,7 +729,8 @@ def format_table(result: dict) -> str:
         f"memory order: {p.get('memory_order', 'joint')}, "
         f"explained by: {p.get('explained', 'stretch')}, "
         f"split: {_split_text(p)}, "
-        f"corner steps: {p.get('corner_steps', 0)}, seed {p['seed']})",
+        f"corner steps: {p.get('corner_steps', 0)}, "
+        f"labels by: {p.get('label_vote', 'steps')}, seed {p['seed']})",
         "",
         f"{'learning session':>16} {'basic (of 4)':>13} {'extra':>6} {'partial':>8} "
         f"{'(unmerged)':>10} {'duplicate':>10} {'met cyl/cube/wall/corner':>25} "
@@ -888,6 +900,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--corner-steps", type=int, default=d.corner_steps,
                         help="scoring: steps at a corner that make a stretch a corner's "
                              "(0 = every step its own type, the reading before)")
+    parser.add_argument("--label-vote", choices=LABEL_VOTES, default=d.label_vote,
+                        help="scoring: a concept's occurrences vote for its label with their "
+                             "in-range steps (default) or one vote each (occurrences)")
     parser.add_argument("--merge-partials", action="store_true",
                         help="fold concepts that are part of a longer one into it before "
                              "evaluation (smcl.subsumption)")
@@ -966,7 +981,8 @@ def _config_from_args(args) -> ExperimentConfig:
                             defer_parts=args.defer_parts, containment=args.containment,
                             defer_length=args.defer_length,
                             adapt=args.adapt,
-                            corner_steps=args.corner_steps, behavior=behavior,
+                            corner_steps=args.corner_steps, label_vote=args.label_vote,
+                            behavior=behavior,
                             save_dir=args.save_dir,
                             learner=LearnerConfig(l_min=args.l_min, scale_quantile=args.quantile,
                                                   zeta=args.zeta, alpha=args.alpha,

@@ -24,7 +24,8 @@ label of a concept
     share; a concept none of whose occurrences ever has a thing in range is labelled ``none``.
     With ``corner_steps`` > 0 an occurrence with at least that many corner steps votes "corner"
     with all its in-range steps (it lived through the turn), and the corner steps of any other
-    occurrence vote "wall".
+    occurrence vote "wall". With ``vote="occurrences"`` each occurrence gives one vote instead,
+    for the majority type of its steps so counted: the majority type over the occurrences.
 coverage of an occurrence
     The share of the interaction it overlaps most that it covers. An occurrence *spans* the
     interactions of which it covers at least ``span_cover`` each.
@@ -49,9 +50,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from smcl.errors import ConfigError
+
 TYPES = ("cylinder", "cube", "wall", "corner")
 NONE = "none"
 CORNER_STEPS = 20  # 1 s at 20 Hz: how long a stretch must be at a corner to be a corner's
+LABEL_VOTES = ("steps", "occurrences")  # how a concept's occurrences vote for its label
 
 
 @dataclass(frozen=True)
@@ -173,13 +177,21 @@ def _overlap(a0: int, a1: int, b0: int, b1: int) -> int:
 def score_concept(cid: int, occurrences: Iterable[tuple[int, int]], kinds: Sequence[str],
                   in_range: Sequence[bool], inters: Sequence[Interaction], *, n: int = 0,
                   length: int = 0, span_cover: float = 0.5,
-                  corner_steps: int = CORNER_STEPS) -> ConceptScore:
+                  corner_steps: int = CORNER_STEPS, vote: str = "steps") -> ConceptScore:
     """Label one concept and measure its coverage of interactions (category set later).
 
     `corner_steps` as in `interactions` (pass the same): an occurrence with at least that many
     corner steps votes "corner" with all its in-range steps, any other's corner steps vote
     "wall"; 0 counts every step as its own type.
+
+    `vote` (`LABEL_VOTES`): ``"steps"`` (default) weighs each occurrence by its in-range steps;
+    ``"occurrences"`` gives each occurrence one vote, for the majority type of its steps (as
+    counted above), so that the label is the majority type over the concept's occurrences and a
+    long occurrence does not outvote several short ones. ``purity`` is the winning type's share
+    of the votes either way.
     """
+    if vote not in LABEL_VOTES:
+        raise ConfigError(f"vote must be one of {LABEL_VOTES}, got {vote!r}")
     votes: Counter[str] = Counter()
     coverages, spans = [], []
     starts = np.array([i.start for i in inters], dtype=int)
@@ -190,7 +202,10 @@ def score_concept(cid: int, occurrences: Iterable[tuple[int, int]], kinds: Seque
             own = Counter(corner=sum(own.values()))
         elif corner_steps > 0 and own["corner"]:
             own["wall"] += own.pop("corner")
-        votes.update(own)
+        if vote == "steps":
+            votes.update(own)
+        elif own:
+            votes[own.most_common(1)[0][0]] += 1
         # only interactions that can overlap [start, stop)
         lo = max(0, int(np.searchsorted(starts, start, side="right")) - 1)
         best, spanned = 0.0, 0

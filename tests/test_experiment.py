@@ -503,3 +503,31 @@ def test_split_flags_reach_the_learner_config():
     assert (cfg.split, cfg.split_min, cfg.split_active, cfg.split_depth) == (True, 4, 0.3, 2)
     with pytest.raises(ConfigError, match="split-active"):
         experiment.config_from_args(parser.parse_args(["--split", "--split-active", "-1"]))
+
+
+def test_label_vote_flag_reaches_the_scoring_of_a_real_session(learned):
+    import argparse
+    from collections import Counter
+
+    parser = argparse.ArgumentParser()
+    experiment.add_arguments(parser)
+    assert experiment.config_from_args(parser.parse_args([])).label_vote == "steps"
+    cfg = experiment.config_from_args(parser.parse_args(["--label-vote", "occurrences"]))
+    assert cfg.label_vote == "occurrences"
+    with pytest.raises(ConfigError, match="label_vote must be one of"):
+        ExperimentConfig(label_vote="frames")
+    learner, truth, _, by_steps = learned
+    by_occurrence = experiment.score_long_term(learner, truth, CFG.corner_steps, "occurrences")
+    assert [s.id for s in by_occurrence] == [s.id for s in by_steps]
+    for concept, score in zip(learner.long_term, by_occurrence, strict=True):
+        votes = Counter()
+        for a, b in concept.occurrences:  # each occurrence's own majority, as the scoring counts
+            own = Counter(truth.kinds[t] for t in range(a, b) if truth.in_range[t])
+            if own["corner"] >= CFG.corner_steps:
+                own = Counter(corner=1)
+            elif own["corner"]:
+                own["wall"] += own.pop("corner")
+            if own:
+                votes[own.most_common(1)[0][0]] += 1
+        label, count = votes.most_common(1)[0]
+        assert (score.label, score.purity) == (label, count / sum(votes.values()))

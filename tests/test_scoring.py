@@ -7,6 +7,7 @@ from app.scoring import (
     interactions,
     score_concept,
 )
+from smcl.errors import ConfigError
 
 
 def truth_of(segments, total):
@@ -108,3 +109,24 @@ def test_a_concept_that_lives_through_the_turn_is_a_corner():
     assert old.label == "wall" and old.spans == 2
     cats = {c.id: c.category for c in categorise([turn, after])}
     assert cats == {1: "basic", 2: "basic"}
+
+
+def test_one_vote_per_occurrence_lets_several_short_walls_outvote_a_long_corner():
+    # one corner passage (300 in-range steps, all voting corner) and two plain walls of 200
+    # and 90 steps
+    kinds, things, rng = truth_of(
+        [(100, 230, "wall", 100), (230, 245, "corner", 100), (245, 260, "corner", 101),
+         (260, 400, "wall", 101), (600, 800, "wall", 102), (1100, 1190, "wall", 103)],
+        1300,
+    )
+    inters = interactions(kinds, things, rng)
+    occurrences = [(100, 400), (600, 800), (1100, 1190)]
+    by_steps = score_concept(1, occurrences, kinds, rng, inters, n=3)
+    assert by_steps.label == "corner" and by_steps.purity == pytest.approx(300 / 590)
+    by_occurrence = score_concept(1, occurrences, kinds, rng, inters, n=3, vote="occurrences")
+    assert by_occurrence.label == "wall" and by_occurrence.purity == pytest.approx(2 / 3)
+    # each occurrence votes for its own majority: a corner passage still votes corner
+    alone = score_concept(2, [(100, 400)], kinds, rng, inters, n=1, vote="occurrences")
+    assert alone.label == "corner" and alone.purity == 1.0
+    with pytest.raises(ConfigError, match="vote must be one of"):
+        score_concept(3, occurrences, kinds, rng, inters, vote="frames")
