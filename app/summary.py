@@ -93,14 +93,20 @@ def summarize(runs: list[dict], *, names=None) -> dict:
         if seeds.count(seed) > 1:
             twice = [n for n, s in zip(names, seeds, strict=True) if s == seed]
             raise InputError(f"seed {seed} comes more than once: {', '.join(map(str, twice))}")
-    first = {k: v for k, v in runs[0]["protocol"].items() if k not in FREE}
-    for name, run in zip(names[1:], runs[1:], strict=True):
-        other = {k: v for k, v in run["protocol"].items() if k not in FREE}
-        differ = sorted(k for k in first.keys() | other.keys() if first.get(k) != other.get(k))
-        if differ:
-            shown = "; ".join(f"{k}: {first.get(k)!r} in {names[0]}, {other.get(k)!r} in {name}"
-                              for k in differ)
-            raise InputError(f"the runs are not of one protocol: {shown}")
+    # a setting an older version did not write is compared among the runs that have it
+    protocols = [{k: v for k, v in r["protocol"].items() if k not in FREE} for r in runs]
+    first: dict = {}
+    where: dict = {}
+    for name, protocol in zip(names, protocols, strict=True):
+        for k, v in protocol.items():
+            if k not in first:
+                first[k], where[k] = v, name
+            elif first[k] != v:
+                differ = sorted(k for k in protocol if k in first and first[k] != protocol[k])
+                shown = "; ".join(f"{k}: {first[k]!r} in {where[k]}, {protocol[k]!r} in {name}"
+                                  for k in differ)
+                raise InputError(f"the runs are not of one protocol: {shown}")
+    unwritten = sorted(k for k in first if any(k not in p for p in protocols))
     order = np.argsort(seeds, kind="stable")
     runs = [runs[i] for i in order]
     rows = [_row(r) for r in runs]
@@ -120,6 +126,7 @@ def summarize(runs: list[dict], *, names=None) -> dict:
     contested = sum(p.get("contested_steps", 0) for p in over)
     out = {
         "protocol": first,
+        "unwritten": unwritten,
         "seeds": [r["seed"] for r in rows],
         "runs": rows,
         "recognition": {
@@ -224,6 +231,9 @@ def format_summary(summary: dict) -> str:
                      f"{_percent(pof['recognised_share'])}, more active in "
                      f"{_percent(pof['higher_share'])} of {pof['contested_steps']} contested "
                      "steps")
+    if summary.get("unwritten"):
+        lines.append(f"settings some runs do not record (an older version): "
+                     f"{', '.join(summary['unwritten'])}")
     lines += [f"wall time a seed              {_duration(wall['min'])} to "
               f"{_duration(wall['max'])} (mean {_duration(wall['mean'])})", ""]
     if paper and rec["mean"] is not None:

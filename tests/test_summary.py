@@ -93,7 +93,14 @@ def test_runs_of_another_protocol_or_the_same_seed_twice_are_refused(runs, tmp_p
     odd.write_text(json.dumps(other))
     done, summary = _summary([runs[0], odd], tmp_path)
     assert done.returncode == 0, done.stderr
-    assert summary["seeds"] == [0, 7]
+    assert summary["seeds"] == [0, 7] and summary["unwritten"] == []
+    # a setting an older version did not write: compared among the runs that have it
+    del other["protocol"]["velocity"]
+    odd.write_text(json.dumps(other))
+    done, summary = _summary([odd, runs[0]], tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert summary["unwritten"] == ["velocity"] and summary["protocol"]["velocity"] == 0.0
+    assert "settings some runs do not record (an older version): velocity" in done.stdout
 
 
 def test_a_file_that_is_not_a_run_is_named(runs, tmp_path):
