@@ -304,7 +304,8 @@ def compare(summary: dict, baseline: dict) -> dict:
                      "partial": ours[seed]["partial"],
                      "partial_against": theirs[seed]["partial"]})
     changes = [r["change"] for r in rows if r["change"] is not None]
-    keys = summary["protocol"].keys() | baseline["protocol"].keys()
+    # a setting one side's runs do not record (an older version) is not a difference
+    keys = summary["protocol"].keys() & baseline["protocol"].keys()
     sessions = sum(ours[s]["sessions"] for s in common)
     return {
         "seeds": common,
