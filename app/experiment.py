@@ -90,6 +90,10 @@ class ExperimentConfig:
         Simulated minutes per session (not in the paper; default 10).
     learn_minutes : float or None
         Simulated minutes of each learning session; None (default): `minutes`, like the others.
+    first_learn_minutes : float or None
+        Simulated minutes of the first learning session alone (session 1, where long-term
+        memory starts empty); None (default): `learning_minutes`, like the other learning
+        sessions.
     seed : int
         Seeds every session (session i's world and behaviors use ``session_seed(seed, i)``).
     memory : {"blocks", "lifelong"}
@@ -138,6 +142,7 @@ class ExperimentConfig:
     learn_every: int = 10
     minutes: float = 10.0
     learn_minutes: float | None = None
+    first_learn_minutes: float | None = None
     seed: int = 0
     memory: str = "lifelong"
     merge_partials: bool = False
@@ -165,12 +170,12 @@ class ExperimentConfig:
         if not (isinstance(self.minutes, (int, float)) and math.isfinite(self.minutes)
                 and self.minutes > 0):
             raise ConfigError(f"minutes must be a positive number, got {self.minutes!r}")
-        if self.learn_minutes is not None and not (
-                isinstance(self.learn_minutes, (int, float)) and math.isfinite(self.learn_minutes)
-                and self.learn_minutes > 0):
-            raise ConfigError(
-                f"learn_minutes must be a positive number or None, got {self.learn_minutes!r}"
-            )
+        for name in ("learn_minutes", "first_learn_minutes"):
+            value = getattr(self, name)
+            if value is not None and not (
+                    isinstance(value, (int, float)) and not isinstance(value, bool)
+                    and math.isfinite(value) and value > 0):
+                raise ConfigError(f"{name} must be a positive number or None, got {value!r}")
         if (isinstance(self.corner_steps, bool) or not isinstance(self.corner_steps, int)
                 or self.corner_steps < 0):
             raise ConfigError(f"corner_steps must be an integer >= 0, got {self.corner_steps!r}")
@@ -197,6 +202,12 @@ class ExperimentConfig:
     def learning_minutes(self) -> float:
         """Simulated minutes of a learning session (`learn_minutes`, else `minutes`)."""
         return self.learn_minutes if self.learn_minutes is not None else self.minutes
+
+    def minutes_of(self, session: int) -> float:
+        """Return the simulated minutes of learning session `session` (the first may differ)."""
+        if session == 1 and self.first_learn_minutes is not None:
+            return self.first_learn_minutes
+        return self.learning_minutes
 
     @property
     def learning_sessions(self) -> list[int]:
@@ -352,7 +363,7 @@ def _learn(cfg: ExperimentConfig, session: int, learner: ConceptLearner | None =
         with Session(cfg.world, seed=session_seed(cfg.seed, session), learner=learner,
                      behaviors=[Avoid(), Wander()],
                      observers=[truth, *recording.observers, *observers]) as s:
-            summary = s.run(minutes=cfg.learning_minutes)
+            summary = s.run(minutes=cfg.minutes_of(session))
     finally:
         recording.close()
     met = interactions(truth.kinds[first:], truth.things[first:], truth.in_range[first:],
@@ -576,6 +587,7 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
     return {
         "protocol": {"sessions": cfg.sessions, "learn_every": cfg.learn_every,
                      "minutes": cfg.minutes, "learn_minutes": cfg.learning_minutes,
+                     "first_learn_minutes": cfg.minutes_of(1),
                      "seed": cfg.seed, "memory": cfg.memory,
                      "merge_partials": cfg.merge_partials, "part_ratio": cfg.part_ratio,
                      "defer_parts": cfg.defer_parts, "containment": cfg.containment,
@@ -706,6 +718,9 @@ def format_table(result: dict) -> str:
         f"learner in every {p['learn_every']}th"
         + (f" for {p['learn_minutes']:g} minutes"
            if p.get("learn_minutes", p["minutes"]) != p["minutes"] else "")
+        + (f" ({p['first_learn_minutes']:g} the first)"
+           if p.get("first_learn_minutes", p.get("learn_minutes", p["minutes"]))
+           != p.get("learn_minutes", p["minutes"]) else "")
         + f" (memory: {p['memory']}, trigger: {p['trigger']}, "
         f"track length: {p.get('track_length')}, model: {p.get('model')}, exemplars: "
         f"{p.get('exemplars')} (margin {p.get('exemplar_margin')}), horizon: {p['horizon']}, "
@@ -809,6 +824,9 @@ def add_arguments(parser) -> None:
                         help="simulated minutes per session (not in the paper; default 10)")
     parser.add_argument("--learn-minutes", type=float, default=None,
                         help="simulated minutes of each learning session (default: --minutes)")
+    parser.add_argument("--first-learn-minutes", type=float, default=None, metavar="M",
+                        help="simulated minutes of the first learning session alone, where "
+                             "long-term memory starts empty (default: --learn-minutes)")
     parser.add_argument("--seed", type=int, default=d.seed, help="experiment seed")
     parser.add_argument("--memory", choices=MEMORY_MODES, default=d.memory,
                         help="fresh learner per block of sessions, or one lifelong learner")
@@ -976,6 +994,7 @@ def _config_from_args(args) -> ExperimentConfig:
                                      share_margin=args.share_margin, velocity=args.velocity)
     return ExperimentConfig(sessions=args.sessions, learn_every=args.learn_every,
                             minutes=args.minutes, learn_minutes=args.learn_minutes,
+                            first_learn_minutes=args.first_learn_minutes,
                             seed=args.seed, memory=args.memory,
                             merge_partials=args.merge_partials, part_ratio=args.part_ratio,
                             defer_parts=args.defer_parts, containment=args.containment,

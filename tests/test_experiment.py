@@ -223,6 +223,16 @@ def test_learning_sessions_can_run_longer_than_evaluation_sessions():
     learner, truth, summary, _ = experiment._learn(replace(CFG, learn_minutes=1.5), 1)
     assert learner.t == len(truth.kinds) == 1.5 * 60 * 20
     assert summary["sim_seconds"] == pytest.approx(90)
+    # the first learning session alone may run longer: the protocol's sessions 1 and 3 of 4
+    cfg = replace(CFG, sessions=4, minutes=0.5, learn_minutes=1.0, first_learn_minutes=1.5)
+    result = run_experiment(cfg, progress=False)
+    assert [s["session"] for s in result["learning_sessions"]] == [1, 3]
+    assert result["sim_seconds"] == pytest.approx((1.5 + 1.0 + 2 * 0.5) * 60)
+    assert result["protocol"]["first_learn_minutes"] == 1.5
+    assert "for 1 minutes (1.5 the first)" in experiment.format_table(result)
+    assert replace(CFG, learn_minutes=1.0).minutes_of(1) == 1.0  # default: like the others
+    with pytest.raises(ConfigError, match="first_learn_minutes must be a positive number"):
+        replace(CFG, first_learn_minutes=-1.0)
 
 
 def test_two_workers_give_the_serial_result_and_report_every_session(capsys):
