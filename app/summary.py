@@ -314,6 +314,9 @@ def compare(summary: dict, baseline: dict) -> dict:
         "differ": {k: [summary["protocol"].get(k), baseline["protocol"].get(k)]
                    for k in sorted(keys)
                    if summary["protocol"].get(k) != baseline["protocol"].get(k)},
+        # settings only one side records: what the other side ran is not known
+        "one_sided": {k: [summary["protocol"].get(k), baseline["protocol"].get(k)]
+                      for k in sorted(summary["protocol"].keys() ^ baseline["protocol"].keys())},
         "rows": rows,
         "change": {"mean": float(np.mean(changes)) if changes else None,
                    "ci95": _interval(changes),
@@ -335,7 +338,10 @@ def format_comparison(comparison: dict) -> str:
     c = comparison
     differ = "; ".join(f"{k}: {here!r} against {there!r}"
                        for k, (here, there) in c["differ"].items()) or "none"
-    lines = ["", f"against the baseline runs (settings that differ: {differ})", "",
+    one_sided = "; ".join(f"{k}: {here!r} here" if there is None else f"{k}: {there!r} there"
+                          for k, (here, there) in c.get("one_sided", {}).items())
+    lines = ["", f"against the baseline runs (settings that differ: {differ})"
+             + (f"; recorded by one side only: {one_sided}" if one_sided else ""), "",
              "seed  recognition      against     change  all four, against  partial, against"]
     for r in c["rows"]:
         change = "-" if r["change"] is None else f"{100 * r['change']:+.2f}"

@@ -171,6 +171,12 @@ def test_against_compares_seed_by_seed_with_runs_of_another_rule(runs, tmp_path)
     assert "seeds only in these runs, left out: 0" in done.stdout
     with pytest.raises(InputError, match=r"no seed in common: \[0\] against \[1, 3\]"):
         compare(summarize(load_runs([runs[0]])), summarize(load_runs(other)))
+    # a setting the baseline's runs do not record is named, not taken for a difference
+    older = [json.loads(p.read_text()) for p in other]
+    for run in older:
+        del run["protocol"]["velocity"]
+    c = compare(summarize(load_runs(runs)), summarize(older))
+    assert "velocity" not in c["differ"] and c["one_sided"] == {"velocity": [0.0, None]}
     # against itself: no change on any seed
     done, summary = _summary(runs, tmp_path, "--against", *map(str, runs))
     c = summary["against"]
