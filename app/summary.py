@@ -194,7 +194,9 @@ def format_summary(summary: dict) -> str:
     lines = [f"smcl summary: {len(summary['runs'])} seeds of {p.get('sessions')} sessions of "
              f"{p.get('minutes'):g} simulated minutes"
              + (f", learning for {p['learn_minutes']:g}"
-                if p.get("learn_minutes") not in (None, p.get("minutes")) else ""),
+                if p.get("learn_minutes") not in (None, p.get("minutes")) else "")
+             + (f", the first learning session for {p['first_learn_minutes']:g}"
+                if p.get("first_learn_minutes") not in (None, p.get("learn_minutes")) else ""),
              "",
              "seed  recognition  " + "".join(f"{'block ' + str(b):>9}" for b in blocks)
              + "  all four  partial  extra   wall  learning sessions without all four"]
