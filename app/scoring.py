@@ -271,6 +271,13 @@ class Recognition:
         self.samples += other.samples
         self.correct += other.correct
 
+    @classmethod
+    def from_dict(cls, d: dict) -> Recognition:
+        """Return the tally that `as_dict` gave ``d`` (its ``confusion``; the rest follows)."""
+        confusion = {t: Counter(row) for t, row in d["confusion"].items()}
+        return cls(confusion, sum(sum(row.values()) for row in confusion.values()),
+                   sum(row.get(t, 0) for t, row in confusion.items()))
+
     @property
     def accuracy(self) -> float | None:
         """Share of correct steps (None before any)."""

@@ -24,9 +24,9 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
+from app.scoring import TYPES, Recognition
 from smcl.errors import InputError
 
-TYPES = ("cylinder", "cube", "wall", "corner")
 #: settings that may differ between the runs summarised: they change no result
 FREE = frozenset({"seed", "workers"})
 #: the issue's targets beyond the paper's figures
@@ -114,14 +114,9 @@ def summarize(runs: list[dict], *, names=None) -> dict:
     # mean, and counted
     accuracy = [r["accuracy"] for r in rows if r["accuracy"] is not None]
     sessions = sum(len(r["learning_sessions"]) for r in runs)
-    confusion: dict[str, dict[str, int]] = {}
+    pooled = Recognition()
     for r in runs:
-        for truth, predicted in r["recognition"]["confusion"].items():
-            into = confusion.setdefault(truth, {})
-            for label, n in predicted.items():
-                into[label] = into.get(label, 0) + n
-    samples = sum(sum(p.values()) for p in confusion.values())
-    correct = sum(p.get(t, 0) for t, p in confusion.items())
+        pooled.merge(Recognition.from_dict(r["recognition"]))
     over = [r.get("partial_over_full") or {} for r in runs]
     contested = sum(p.get("contested_steps", 0) for p in over)
     out = {
@@ -135,9 +130,9 @@ def summarize(runs: list[dict], *, names=None) -> dict:
             "sd": float(np.std(accuracy, ddof=1)) if len(accuracy) > 1 else None,
             "ci95": _interval(accuracy),
             "min": min(accuracy, default=None), "max": max(accuracy, default=None),
-            "pooled": correct / samples if samples else None,
-            "samples": samples,
-            "confusion": confusion,
+            "pooled": pooled.accuracy,
+            "samples": pooled.samples,
+            "confusion": pooled.as_dict()["confusion"],
         },
         "learning_sessions": sessions,
         "all_four": sum(r["all_four"] for r in rows),
@@ -243,7 +238,7 @@ def format_summary(summary: dict) -> str:
             "target                                   paper       here   met",
             _target("recognition at least the paper's", f"{100 * paper['accuracy']:.1f} %",
                     _percent(rec["mean"]), rec["mean"] >= paper["accuracy"],
-                    ci is not None and ci[0] >= paper["accuracy"]),
+                    None if ci is None else ci[0] >= paper["accuracy"]),
             _target("recognition at least 95 %", "", _percent(rec["mean"]),
                     rec["mean"] >= TARGET_ACCURACY,
                     None if ci is None else ci[0] >= TARGET_ACCURACY),

@@ -66,6 +66,8 @@ def test_recognition_tally():
     assert r.samples == 3 and r.accuracy == pytest.approx(2 / 3)
     assert r.as_dict()["confusion"] == {"cube": {"cube": 1}, "wall": {"cube": 1, "wall": 1}}
     assert Recognition().accuracy is None
+    back = Recognition.from_dict(r.as_dict())
+    assert (back.samples, back.correct, back.as_dict()) == (3, 2, r.as_dict())
 
 
 def corner_passage_truth():
