@@ -57,6 +57,10 @@ class EventTally:
         self.steps, self.sim_seconds, self.events = 0, 0.0, Counter()
         self._next_progress = self.progress_every
 
+    def on_events(self, session: Any, events: list) -> None:
+        """Count learner events that came between steps (`app.session.Session.notify`)."""
+        self.events.update(type(e).__name__ for e in events)
+
     def on_step(self, session: Any, record: Any, events: list) -> None:
         """Count one step and its events."""
         self.steps += 1
@@ -106,6 +110,9 @@ def _parser() -> argparse.ArgumentParser:
                      help="start from the long-term memory saved in FILE")
     run.add_argument("--concepts-out", metavar="FILE", default=None,
                      help="save the long-term memory to FILE at the end (also when interrupted)")
+    run.add_argument("--consolidate", type=int, default=0, metavar="N",
+                     help="at the end, short-term concepts with at least N instances move to "
+                          "long-term memory (0: none, the paper's)")
     run.add_argument("--record-stream", metavar="PATH", default=None,
                      help="write the sensorimotor stream to PATH (.npz or .csv) and its ground "
                           "truth beside it (PATH's stem + .truth + suffix)")
@@ -134,6 +141,9 @@ def _parser() -> argparse.ArgumentParser:
     learn.add_argument("--save", metavar="FILE.rrd", default=None,
                        help="write a rerun recording of the signals, change scores, memories "
                             "and events")
+    learn.add_argument("--consolidate", type=int, default=0, metavar="N",
+                       help="at the stream's end, short-term concepts with at least N instances "
+                            "move to long-term memory (0: none, the paper's)")
     learn.add_argument("--json", metavar="PATH", default=None, help="write a summary to PATH")
     learn.add_argument("--quiet", action="store_true", help="no progress lines")
 
@@ -382,7 +392,7 @@ def _listening(url: str, timeout: float = 1.0) -> bool:
 
 def _make_learner(args: argparse.Namespace) -> Any:
     if args.no_learn:
-        for flag in ("concepts", "concepts_out"):
+        for flag in ("concepts", "concepts_out", "consolidate"):
             if getattr(args, flag, None):
                 raise RunError(f"--{flag.replace('_', '-')} needs the learner; drop --no-learn")
         return None
@@ -537,6 +547,8 @@ def run(args: argparse.Namespace) -> int:
         raise RunError(f"--speed must be positive and finite, got {args.speed}")
     if args.seed < 0:
         raise RunError(f"--seed must be a non-negative integer, got {args.seed}")
+    if args.consolidate < 0:
+        raise RunError(f"--consolidate must be an integer >= 0 (0: none), got {args.consolidate}")
     _check_output(args.concepts_out, "--concepts-out")
     _check_output(args.record_stream, "--record-stream", (".npz", ".csv"))
     _check_output(args.json, "--json")
@@ -592,6 +604,8 @@ def _run_session(args: argparse.Namespace, learner: Any, rec: Any, viewer: Any,
             try:
                 session = Session(seed=args.seed, learner=learner, observers=observers)
                 result = session.run(minutes=args.minutes)
+                if args.consolidate and learner is not None:
+                    session.notify(learner.consolidate(args.consolidate))
             except KeyboardInterrupt:
                 interrupted = True
                 print("interrupted: finishing the recording", file=sys.stderr, flush=True)
@@ -690,6 +704,8 @@ def learn(args: argparse.Namespace) -> int:
 
     if args.hz is not None and not (math.isfinite(args.hz) and args.hz > 0):
         raise RunError(f"--hz must be a positive number, got {args.hz}")
+    if args.consolidate < 0:
+        raise RunError(f"--consolidate must be an integer >= 0 (0: none), got {args.consolidate}")
     _check_output(args.concepts_out, "--concepts-out")
     _check_output(args.save, "--save", (".rrd",))
     _check_output(args.json, "--json")
@@ -742,6 +758,11 @@ def learn(args: argparse.Namespace) -> int:
                     record = StreamStep(i, i / hz, x[:n_s], x[n_s:], x)
                     for o in observers:
                         o.on_step(session, record, events)
+                if args.consolidate:
+                    events = learner.consolidate(args.consolidate)
+                    for o in observers:
+                        if hasattr(o, "on_events"):
+                            o.on_events(session, events)
             except KeyboardInterrupt:
                 interrupted = True
                 print(f"interrupted at sample {learner.t} of {len(stream)}", file=sys.stderr,

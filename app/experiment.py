@@ -129,6 +129,10 @@ class ExperimentConfig:
     label_vote : {"steps", "occurrences"}
         Scoring only: how a concept's occurrences vote for its label (`app.scoring.score_concept`):
         each with its in-range steps (default), or one vote each for its majority type.
+    consolidate : int
+        When a learning session ends, every short-term concept with at least this many
+        instances moves to long-term memory (`ConceptLearner.consolidate`; ours). 0: none, the
+        paper's (a concept reaches long-term memory only by its ``n_min``-th match).
     save_dir : str or None
         Where to write one rerun recording per session (``session-NN.rrd``); None: none.
     workers : int
@@ -153,6 +157,7 @@ class ExperimentConfig:
     adapt: bool = False
     corner_steps: int = CORNER_STEPS
     label_vote: str = "steps"
+    consolidate: int = 0
     save_dir: str | None = None
     workers: int = field(default_factory=lambda: max(1, min(2, os.cpu_count() or 1)))
     learner: LearnerConfig = field(default_factory=LearnerConfig)
@@ -179,6 +184,10 @@ class ExperimentConfig:
         if (isinstance(self.corner_steps, bool) or not isinstance(self.corner_steps, int)
                 or self.corner_steps < 0):
             raise ConfigError(f"corner_steps must be an integer >= 0, got {self.corner_steps!r}")
+        if (isinstance(self.consolidate, bool) or not isinstance(self.consolidate, int)
+                or self.consolidate < 0):
+            raise ConfigError(f"consolidate must be an integer >= 0 (0: none), got "
+                              f"{self.consolidate!r}")
         if self.label_vote not in LABEL_VOTES:
             raise ConfigError(f"label_vote must be one of {LABEL_VOTES}, got "
                               f"{self.label_vote!r}")
@@ -364,6 +373,8 @@ def _learn(cfg: ExperimentConfig, session: int, learner: ConceptLearner | None =
                      behaviors=[Avoid(), Wander()],
                      observers=[truth, *recording.observers, *observers]) as s:
             summary = s.run(minutes=cfg.minutes_of(session))
+            if cfg.consolidate:  # learning stops: what short-term memory holds may move on
+                s.notify(learner.consolidate(cfg.consolidate))
     finally:
         recording.close()
     met = interactions(truth.kinds[first:], truth.things[first:], truth.in_range[first:],
@@ -611,6 +622,7 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
                      "grow_min": cfg.learner.grow_min, "zeta": cfg.learner.zeta,
                      "alpha": cfg.learner.alpha, "l_min": cfg.learner.l_min,
                      "corner_steps": cfg.corner_steps, "label_vote": cfg.label_vote,
+                     "consolidate": cfg.consolidate,
                      "workers": cfg.workers},
         "learning_sessions": rows,
         "recognition": rec,
@@ -745,7 +757,8 @@ def format_table(result: dict) -> str:
         f"explained by: {p.get('explained', 'stretch')}, "
         f"split: {_split_text(p)}, "
         f"corner steps: {p.get('corner_steps', 0)}, "
-        f"labels by: {p.get('label_vote', 'steps')}, seed {p['seed']})",
+        f"labels by: {p.get('label_vote', 'steps')}, "
+        f"consolidate: {p.get('consolidate', 0) or 'no'}, seed {p['seed']})",
         "",
         f"{'learning session':>16} {'basic (of 4)':>13} {'extra':>6} {'partial':>8} "
         f"{'(unmerged)':>10} {'duplicate':>10} {'met cyl/cube/wall/corner':>25} "
@@ -921,6 +934,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--label-vote", choices=LABEL_VOTES, default=d.label_vote,
                         help="scoring: a concept's occurrences vote for its label with their "
                              "in-range steps (default) or one vote each (occurrences)")
+    parser.add_argument("--consolidate", type=int, default=d.consolidate, metavar="N",
+                        help="when a learning session ends, short-term concepts with at least N "
+                             "instances move to long-term memory (0: none, the paper's)")
     parser.add_argument("--merge-partials", action="store_true",
                         help="fold concepts that are part of a longer one into it before "
                              "evaluation (smcl.subsumption)")
@@ -1001,6 +1017,7 @@ def _config_from_args(args) -> ExperimentConfig:
                             defer_length=args.defer_length,
                             adapt=args.adapt,
                             corner_steps=args.corner_steps, label_vote=args.label_vote,
+                            consolidate=args.consolidate,
                             behavior=behavior,
                             save_dir=args.save_dir,
                             learner=LearnerConfig(l_min=args.l_min, scale_quantile=args.quantile,

@@ -115,6 +115,7 @@ EVENT_LEVELS = {
     "Match": "INFO",
     "Discovery": "INFO",
     "Promotion": "INFO",
+    "Consolidation": "INFO",
     "Growth": "INFO",
     "Split": "INFO",
     "Eviction": "WARN",
@@ -335,6 +336,15 @@ class Recorder:
         if self._pending >= FLUSH_ROWS or time.monotonic() - self._last_flush >= \
                 self.flush_seconds:
             self.flush()
+
+    def on_events(self, session: Any, events: list) -> None:
+        """Log learner events that came between steps (at the last step) and the memories."""
+        learner = self._learner = session.learner
+        for event in events:
+            self.log_event(self._step, event, learner)
+        if learner is not None:
+            self.log_memory_sizes(self._step, self._sim_time, learner)
+            self.log_memory_contents(learner)
 
     def on_close(self, session: Any) -> None:
         """Log the final memory sizes and send everything still buffered."""

@@ -78,6 +78,8 @@ class Observer(Protocol):
     def on_close(self, session: Session) -> None:
         """React to the session closing."""
 
+    # optional: ``on_events(session, events)``, learner events between steps (`Session.notify`)
+
 
 class Session:
     """One robot session: a world, its behaviors, and optionally a learner.
@@ -216,6 +218,20 @@ class Session:
         if self.stats is not None:
             out["stats"] = self.stats.summary()
         return out
+
+    def notify(self, events: list) -> None:
+        """Hand learner events that came between steps to the observers that take them.
+
+        E.g. `ConceptLearner.consolidate` as a learning session ends. An observer takes them
+        with ``on_events(session, events)``; one without that method is skipped.
+        """
+        if not events:
+            return
+        self.n_events += len(events)
+        for o in self.observers:
+            hook = getattr(o, "on_events", None)
+            if hook is not None:
+                hook(self, events)
 
     def close(self) -> None:
         """Close the world and notify the observers. Safe to call twice."""

@@ -11,6 +11,7 @@ from smcl.config import LearnerConfig
 from smcl.errors import ConfigError, InputError, SmclError
 from smcl.events import (
     ChangePointEvent,
+    Consolidation,
     Discovery,
     Eviction,
     FailedDiscovery,
@@ -29,6 +30,7 @@ __all__ = [
     "Concept",
     "ConceptLearner",
     "ConfigError",
+    "Consolidation",
     "Discovery",
     "Eviction",
     "FailedDiscovery",

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 __all__ = [
     "ChangePointEvent",
+    "Consolidation",
     "Discovery",
     "Eviction",
     "Event",
@@ -90,6 +91,20 @@ class Match:
 @dataclass(frozen=True)
 class Promotion:
     """A short-term concept reached ``n > n_min`` and moved to long-term memory (lines 10-12)."""
+
+    t: int
+    decided: int
+    concept_id: int
+    n: int
+
+
+@dataclass(frozen=True)
+class Consolidation:
+    """A short-term concept moved to long-term memory as learning stopped (ours, not the paper's).
+
+    `ConceptLearner.consolidate` moves every short-term concept with at least its
+    ``min_instances`` instances; ``t`` and ``decided`` are the last sample seen.
+    """
 
     t: int
     decided: int
@@ -226,5 +241,5 @@ class Eviction:
     item: int
 
 
-Event = (ChangePointEvent | Match | Promotion | Discovery | FailedDiscovery | Eviction | Growth
-         | Split)
+Event = (ChangePointEvent | Match | Promotion | Consolidation | Discovery | FailedDiscovery
+         | Eviction | Growth | Split)

@@ -41,6 +41,7 @@ from smcl.distance import _WindowSpectrum
 from smcl.errors import ConfigError, InputError, check_matrix, check_vector
 from smcl.events import (
     ChangePointEvent,
+    Consolidation,
     Discovery,
     Event,
     Eviction,
@@ -124,7 +125,7 @@ class ConceptLearner:
             (
                 "change_points", "windows", "matches_long", "matches_short", "ambiguous",
                 "repeats", "cmd_calls", "discoveries", "perceptual_dropped", "motor_dropped",
-                "promotions", "claimed_dropped", "growths", "splits",
+                "promotions", "claimed_dropped", "growths", "splits", "consolidated",
             ),
             0,
         )
@@ -218,6 +219,48 @@ class ConceptLearner:
         events: list[Event] = []
         for row in X:
             events.extend(self._step(row))
+        return events
+
+    def consolidate(self, min_instances: int) -> list[Event]:
+        """Move every short-term concept with at least `min_instances` instances to LM.
+
+        Ours, not the paper's: meant for the moment learning stops (the experiment calls it at
+        the end of each learning session with ``--consolidate``). The paper promotes a concept
+        only on the match that takes it past ``n_min`` (Algorithm 1, line 10), so what the
+        stream showed two or three times near a session's end never acts; docs/experiment.md
+        ("Consolidation") has the measured effect. Concepts move in SM's order; a bounded LM
+        evicts as on promotion.
+
+        Parameters
+        ----------
+        min_instances : int
+            At least 1. Concepts are born in SM with two instances, so 2 moves them all.
+
+        Returns
+        -------
+        list of Event
+            A `Consolidation` per concept moved (and an `Eviction` per concept LM evicted).
+
+        Raises
+        ------
+        InputError
+            `min_instances` is not an integer >= 1; nothing moves.
+        """
+        if isinstance(min_instances, bool) or not isinstance(min_instances, (int, np.integer)) \
+                or min_instances < 1:
+            raise InputError(f"min_instances must be an integer >= 1, got {min_instances!r}")
+        last = max(self.t - 1, 0)
+        events: list[Event] = []
+        for concept in self._sm.as_list():
+            if concept.n < min_instances:
+                continue
+            self._sm.remove(concept)
+            evicted = self._lm.add(concept)
+            self.stats["consolidated"] += 1
+            events.append(Consolidation(t=last, decided=last, concept_id=concept.id,
+                                        n=concept.n))
+            if evicted is not None:
+                events.append(Eviction(t=last, decided=last, memory="long", item=evicted.id))
         return events
 
     def _step(self, x: np.ndarray) -> list[Event]:

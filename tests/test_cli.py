@@ -191,6 +191,23 @@ def test_run_starts_from_saved_concepts(tmp_path):
         assert rows[f"{R.MEMORY_PATHS['long_term']}/c{cid}/signal"] == 1
 
 
+def test_run_consolidate_ends_with_short_term_memory_moved_to_long_term(tmp_path):
+    from app.cli import main
+
+    code = main(["run", "--headless", "--minutes", "4", "--seed", "1", "--consolidate", "2",
+                 "--json", str(tmp_path / "c.json"), "--concepts-out", str(tmp_path / "c.npz")])
+    summary = json.loads((tmp_path / "c.json").read_text())
+    assert code == 0
+    moved = summary["events"].get("Consolidation", 0)
+    assert moved >= 1, "nothing was left in short-term memory to move: the test is empty"
+    assert summary["short_term"] == 0
+    assert summary["long_term"] == moved + summary["events"].get("Promotion", 0)
+    from smcl.persistence import load_concepts
+
+    concepts, _ = load_concepts(tmp_path / "c.npz", n_sensors=8, n_motors=2)
+    assert len(concepts) == summary["long_term"]
+
+
 def test_stdout_carries_only_the_recording(tmp_path):
     out = tmp_path / "piped.rrd"
     with out.open("wb") as f:
@@ -214,6 +231,8 @@ def test_flags_that_cannot_work_say_why(tmp_path, monkeypatch, capsys):
         (["run", "--headless", "--no-learn", "--concepts", "x.npz"], "--no-learn"),
         (["run", "--headless", "--minutes", "0"], "--minutes must be positive"),
         (["run", "--headless", "--speed", "0"], "--speed must be positive"),
+        (["run", "--headless", "--consolidate", "-1"], "--consolidate must be an integer >= 0"),
+        (["run", "--headless", "--no-learn", "--consolidate", "2"], "--no-learn"),
         (["view", "nothing.rrd"], "nothing.rrd"),
     ]
     for argv, message in cases:

@@ -76,6 +76,24 @@ def test_learn_from_saved_concepts_recognises_them(planted, learned, tmp_path):
     assert first <= {c["id"] for c in again["concepts"] if c["memory"] == "long_term"}
 
 
+def test_learn_consolidate_moves_what_short_term_memory_holds_at_the_end(planted, learned,
+                                                                        tmp_path):
+    out, summary, _ = learned
+    short = [c["id"] for c in summary["concepts"] if c["memory"] == "short_term"]
+    assert short, "nothing left in short-term memory: the comparison is empty"
+    code = main(["learn", str(out / "planted.csv"), "--l-min", str(L_MIN), "--quiet",
+                 "--consolidate", "2", "--concepts-out", str(tmp_path / "c.npz"),
+                 "--json", str(tmp_path / "c.json")])
+    got = json.loads((tmp_path / "c.json").read_text())
+    assert code == 0
+    assert got["short_term"] == 0
+    assert got["long_term"] == summary["long_term"] + len(short)
+    assert got["events"]["Consolidation"] == len(short) == got["stats"]["consolidated"]
+    concepts, _ = load_concepts(tmp_path / "c.npz", n_sensors=8, n_motors=2)
+    assert [c.id for c in concepts] == [
+        c["id"] for c in summary["concepts"] if c["memory"] == "long_term"] + short
+
+
 def test_learn_reads_a_robot_log_with_its_own_column_names(tmp_path):
     p = planted_motifs(n_sensors=4, n_motors=2, l_min=L_MIN, n_occurrences=8, seed=1)
     names = ["stamp", "front", "left", "right", "back", "v_left", "v_right"]
@@ -123,6 +141,8 @@ def test_learn_reads_a_robot_log_with_its_own_column_names(tmp_path):
     (["experiment", "--sessions", "2", "--save", "{d}/good.csv"], "is a file, not a directory"),
     (["experiment", "--sessions", "2", "--quantile", "2"], r"--quantile must be a number in"),
     (["experiment", "--sessions", "2", "--working-memory", "0"], "--working-memory must be"),
+    (["experiment", "--sessions", "2", "--consolidate", "-1"], "consolidate must be an integer"),
+    (["learn", "{d}/good.csv", "--consolidate", "-1"], "--consolidate must be an integer >= 0"),
     (["view", "{d}"], "is a directory; give a .rrd recording"),
     (["view", "{d}/good.csv"], "expected a .rrd recording"),
     (["run", "--concepts", "{d}/good.csv", "--headless"], r"not an \.npz archive"),

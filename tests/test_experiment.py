@@ -541,3 +541,53 @@ def test_label_vote_flag_reaches_the_scoring_of_a_real_session(learned):
                 votes[own.most_common(1)[0][0]] += 1
         label, count = votes.most_common(1)[0]
         assert (score.label, score.purity) == (label, count / sum(votes.values()))
+
+
+def test_consolidation_at_the_end_of_a_learning_session_moves_short_term_concepts(learned):
+    """--consolidate N: the same session, and then SM's concepts of N instances or more in LM."""
+    from dataclasses import replace
+
+    plain, _, _, _ = learned
+    short = [(c.id, c.n) for c in plain.short_term]
+    assert short, "nothing left in short-term memory: the comparison is empty"
+
+    class Probe:
+        def __init__(self):
+            self.calls = []
+
+        def on_reset(self, session):
+            pass
+
+        def on_step(self, session, record, events):
+            pass
+
+        def on_close(self, session):
+            pass
+
+        def on_events(self, session, events):
+            self.calls.append((session.step_count, list(events)))
+
+    probe = Probe()
+    learner, truth, summary, scores = experiment._learn(replace(CFG, consolidate=2), 1,
+                                                        observers=[probe])
+    assert learner.t == plain.t
+    assert [c.id for c in learner.long_term] == [c.id for c in plain.long_term] + [
+        i for i, _ in short]
+    assert learner.short_term == []
+    assert [s.id for s in scores] == [c.id for c in learner.long_term]
+    ((step, events),) = probe.calls  # once, after the last step
+    assert step == plain.t
+    assert [(e.concept_id, e.n) for e in events] == short
+    most = max(n for _, n in short)
+    strict, _, _, _ = experiment._learn(replace(CFG, consolidate=most + 1), 1)
+    assert [c.id for c in strict.long_term] == [c.id for c in plain.long_term]
+    with pytest.raises(ConfigError, match="consolidate must be an integer >= 0"):
+        replace(CFG, consolidate=-1)
+    import argparse
+
+    parser = argparse.ArgumentParser()
+    experiment.add_arguments(parser)
+    assert experiment.config_from_args(parser.parse_args([])).consolidate == \
+        ExperimentConfig().consolidate
+    args = parser.parse_args(["--consolidate", "3"])
+    assert experiment.config_from_args(args).consolidate == 3

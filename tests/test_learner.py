@@ -7,7 +7,15 @@ from smcl import ConceptLearner, LearnerConfig
 from smcl.concept import Concept
 from smcl.datasets.motifs import planted_motifs
 from smcl.errors import ConfigError, InputError
-from smcl.events import ChangePointEvent, Discovery, Growth, Match, Promotion
+from smcl.events import (
+    ChangePointEvent,
+    Consolidation,
+    Discovery,
+    Eviction,
+    Growth,
+    Match,
+    Promotion,
+)
 
 L_MIN = 40
 
@@ -256,3 +264,46 @@ def test_a_detector_of_another_width_is_refused():
 
     with pytest.raises(ConfigError):
         ConceptLearner(_config(), detector=ChangeDetector(_config(), n_dims=7))
+
+
+def test_consolidation_moves_the_short_term_concepts_with_enough_instances():
+    # four planted occurrences: two concepts end the stream in SM with 3 instances, one in LM
+    X = planted_motifs(l_min=L_MIN, n_occurrences=4, seed=1).X
+    learner = ConceptLearner(_config())
+    learner.process(X)
+    short = [(c.id, c.n) for c in learner.short_term]
+    long_ids = [c.id for c in learner.long_term]
+    assert short and long_ids and {n for _, n in short} == {3}
+    before = _snapshot(learner)
+    assert learner.consolidate(4) == []  # none has 4
+    assert _snapshot(learner) == before
+    for bad in (0, -1, True, 2.5, "2", None):
+        with pytest.raises(InputError, match="min_instances"):
+            learner.consolidate(bad)
+        assert _snapshot(learner) == before
+    events = learner.consolidate(3)
+    assert [(e.concept_id, e.n) for e in events] == short
+    assert all(isinstance(e, Consolidation) and e.t == e.decided == learner.t - 1
+               for e in events)
+    assert learner.short_term == []
+    assert [c.id for c in learner.long_term] == long_ids + [i for i, _ in short]
+    assert learner.stats["consolidated"] == len(short)
+    assert learner.stats["promotions"] == before[-1]["promotions"]  # not a promotion
+    # the concepts go on learning in LM: the same stream again matches them there
+    events = learner.process(X)
+    moved = {i for i, _ in short}
+    assert any(isinstance(e, Match) and e.concept_id in moved and e.memory == "long"
+               for e in events)
+
+
+def test_consolidation_into_a_full_long_term_memory_evicts_as_promotion_does():
+    X = planted_motifs(l_min=L_MIN, n_occurrences=4, seed=1).X
+    learner = ConceptLearner(_config(long_term_size=1))
+    learner.process(X)
+    (held,) = learner.long_term
+    short = [c.id for c in learner.short_term]
+    events = learner.consolidate(2)
+    evicted = [e.item for e in events if isinstance(e, Eviction)]
+    assert [e.concept_id for e in events if isinstance(e, Consolidation)] == short
+    assert len(learner.long_term) == 1 and len(evicted) == len(short)
+    assert held.id in evicted
