@@ -112,7 +112,8 @@ def _parser() -> argparse.ArgumentParser:
                      help="save the long-term memory to FILE at the end (also when interrupted)")
     run.add_argument("--consolidate", type=int, default=0, metavar="N",
                      help="at the end, short-term concepts with at least N instances move to "
-                          "long-term memory (0: none, the paper's)")
+                          "long-term memory (default 0: none, the paper's; smcl experiment "
+                          "consolidates at 2)")
     run.add_argument("--record-stream", metavar="PATH", default=None,
                      help="write the sensorimotor stream to PATH (.npz or .csv) and its ground "
                           "truth beside it (PATH's stem + .truth + suffix)")
@@ -143,7 +144,8 @@ def _parser() -> argparse.ArgumentParser:
                             "and events")
     learn.add_argument("--consolidate", type=int, default=0, metavar="N",
                        help="at the stream's end, short-term concepts with at least N instances "
-                            "move to long-term memory (0: none, the paper's)")
+                            "move to long-term memory (default 0: none, the paper's; smcl "
+                            "experiment consolidates at 2)")
     learn.add_argument("--json", metavar="PATH", default=None, help="write a summary to PATH")
     learn.add_argument("--quiet", action="store_true", help="no progress lines")
 

@@ -131,8 +131,10 @@ class ExperimentConfig:
         each with its in-range steps (default), or one vote each for its majority type.
     consolidate : int
         When a learning session ends, every short-term concept with at least this many
-        instances moves to long-term memory (`ConceptLearner.consolidate`; ours). 0: none, the
-        paper's (a concept reaches long-term memory only by its ``n_min``-th match).
+        instances moves to long-term memory (`ConceptLearner.consolidate`; ours). Default 2:
+        all of them (a concept is born with two). 0: none, the paper's (a concept reaches
+        long-term memory only by the match that takes it past ``n_min``). Measured in
+        docs/experiment.md ("Consolidation").
     save_dir : str or None
         Where to write one rerun recording per session (``session-NN.rrd``); None: none.
     workers : int
@@ -157,7 +159,7 @@ class ExperimentConfig:
     adapt: bool = False
     corner_steps: int = CORNER_STEPS
     label_vote: str = "steps"
-    consolidate: int = 0
+    consolidate: int = 2
     save_dir: str | None = None
     workers: int = field(default_factory=lambda: max(1, min(2, os.cpu_count() or 1)))
     learner: LearnerConfig = field(default_factory=LearnerConfig)
@@ -936,7 +938,8 @@ def add_arguments(parser) -> None:
                              "in-range steps (default) or one vote each (occurrences)")
     parser.add_argument("--consolidate", type=int, default=d.consolidate, metavar="N",
                         help="when a learning session ends, short-term concepts with at least N "
-                             "instances move to long-term memory (0: none, the paper's)")
+                             "instances move to long-term memory (default 2: all; 0: none, the "
+                             "paper's)")
     parser.add_argument("--merge-partials", action="store_true",
                         help="fold concepts that are part of a longer one into it before "
                              "evaluation (smcl.subsumption)")

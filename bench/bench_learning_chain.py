@@ -1,7 +1,7 @@
 """The five lifelong learning sessions of the protocol, replayed through learners of other settings.
 
 ``python -m bench.bench_learning_chain [--seeds 0,1] [--config '{"field": value}'] [--refresh]
-[--learn-minutes M]``
+[--learn-minutes M] [--consolidate N]``
 
 A learning session's stream does not depend on the learner: only Avoid and Wander drive, and the
 learner only reads ``[obs, action]``. So each seed's learning sessions (1, 11, 21, 31, 41 of the
@@ -9,10 +9,11 @@ default protocol: the same world seeds and minutes) are run once in the world an
 ``/tmp/smcl_chain_<seed>.npz`` (the vectors and, apart, the ground truth; with
 ``--learn-minutes M``, M simulated minutes a learning session, in
 ``/tmp/smcl_chain_<seed>_<M>min.npz``). Then one lifelong learner of the default settings and
-one of ``LearnerConfig(**config)`` read them, and both are scored after each session as
-``app.experiment`` scores them. It prints, per seed and in total, the basic concepts held after
-each session, the sessions holding all four, and the partial and extra concepts each session
-learned: the config against the default in the same run.
+one of ``LearnerConfig(**config)`` read them (each consolidating at the end of every session
+as the protocol does; ``--consolidate N`` for the config's learner alone), and both are scored
+after each session as ``app.experiment`` scores them. It prints, per seed and in total, the
+basic concepts held after each session, the sessions holding all four, and the partial and
+extra concepts each session learned: the config against the default in the same run.
 """
 
 from __future__ import annotations
@@ -73,8 +74,13 @@ class Chain:
     seconds: float
 
 
-def replay(data: dict, config: LearnerConfig, corner_steps: int) -> Chain:
-    """Feed the recorded sessions to one lifelong learner; score it after each."""
+def replay(data: dict, config: LearnerConfig, corner_steps: int, consolidate: int = 0
+           ) -> Chain:
+    """Feed the recorded sessions to one lifelong learner; score it after each.
+
+    With `consolidate`, each session ends as the protocol's does
+    (``ConceptLearner.consolidate``).
+    """
     from app.scoring import TYPES
     from bench.bench_world_learning import score
 
@@ -85,6 +91,8 @@ def replay(data: dict, config: LearnerConfig, corner_steps: int) -> Chain:
     start, t0 = 0, time.perf_counter()
     for end in data["ends"]:
         learner.process(data["X"][start:end])
+        if consolidate:
+            learner.consolidate(consolidate)
         start = int(end)
         scores = score(learner, data["kinds"][:start], data["things"][:start], corner_steps)
         basic.append(sum(s.category == "basic" for s in scores))
@@ -119,6 +127,9 @@ def main() -> None:
     parser.add_argument("--learn-minutes", type=float, default=None, metavar="M",
                         help="simulated minutes of each learning session (default: the "
                              "protocol's)")
+    parser.add_argument("--consolidate", type=int, default=None, metavar="N",
+                        help="the config's learner consolidates at N instances (default: the "
+                             "protocol's, like the default learner)")
     args, _ = parser.parse_known_args()
     changes = {k: tuple(v) if isinstance(v, list) else v
                for k, v in json.loads(args.config).items()}
@@ -126,8 +137,9 @@ def main() -> None:
     for seed in (int(s) for s in args.seeds.split(",")):
         cfg = ExperimentConfig(seed=seed, workers=1, learn_minutes=args.learn_minutes)
         data = record(cfg, refresh=args.refresh)
-        a = replay(data, cfg.learner, cfg.corner_steps)
-        b = replay(data, replace(cfg.learner, **changes), cfg.corner_steps)
+        a = replay(data, cfg.learner, cfg.corner_steps, cfg.consolidate)
+        b = replay(data, replace(cfg.learner, **changes), cfg.corner_steps,
+                   cfg.consolidate if args.consolidate is None else args.consolidate)
         base.append(a)
         other.append(b)
         print(f"seed {seed}: basic held {a.basic} -> {b.basic}, partial {a.partial_new} -> "
@@ -135,7 +147,8 @@ def main() -> None:
               f"{a.seconds:.0f} s -> {b.seconds:.0f} s ({a.seconds / b.seconds:.2f}x)",
               flush=True)
     print(_line("default", base))
-    print(_line("config", other), changes)
+    print(_line("config", other), changes,
+          "" if args.consolidate is None else f"consolidate {args.consolidate}")
 
 
 if __name__ == "__main__":

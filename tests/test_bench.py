@@ -113,6 +113,8 @@ def test_the_anatomy_links_parts_as_the_protocol_does():
 # ---------------------------------------------------------------- the learning chain's replay
 def test_a_replayed_chain_learns_what_the_protocol_learns():
     """The recorded learning sessions, replayed, give the protocol's lifelong memory to the id."""
+    from dataclasses import replace
+
     from app.experiment import ExperimentConfig, _learn_chain
     from app.scoring import TYPES
     from bench.bench_learning_chain import record, replay
@@ -122,7 +124,7 @@ def test_a_replayed_chain_learns_what_the_protocol_learns():
                            learner=LearnerConfig(l_min=60))
     data = record(cfg, cache=None)
     assert list(data["sessions"]) == [1, 3] and data["ends"][-1] == len(data["X"]) == 2 * 3600
-    chain = replay(data, cfg.learner, cfg.corner_steps)
+    chain = replay(data, cfg.learner, cfg.corner_steps, cfg.consolidate)
     learned = list(_learn_chain(cfg, cfg.learning_sessions))
     for scores, outcome in zip(chain.scores, learned, strict=True):
         assert [(s.id, s.n, s.label, s.category) for s in scores] == [
@@ -133,6 +135,12 @@ def test_a_replayed_chain_learns_what_the_protocol_learns():
         for o in learned]
     assert all(len(m) == 4 - b for m, b in zip(chain.missing, chain.basic, strict=True))
     assert any(o.scores for o in learned)  # something was learned to compare
+    # without consolidation the chain is another one, and the replay follows it too
+    plain = replace(cfg, consolidate=0)
+    chain = replay(data, plain.learner, plain.corner_steps, plain.consolidate)
+    learned = list(_learn_chain(plain, plain.learning_sessions))
+    assert [[(s.id, s.n) for s in scores] for scores in chain.scores] == [
+        [(s.id, s.n) for s in o.scores] for o in learned]
 
 
 # ---------------------------------------------------------------- where corners' turns go

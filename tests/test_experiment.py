@@ -69,7 +69,10 @@ def test_short_protocol_learns_labelled_concepts_and_scores_recognition(learned,
     assert row["session"] == 1 and row["concepts"], "no long-term concept learned in 4 minutes"
     for c in row["concepts"]:
         assert c["label"] in (*TYPES, "none") and c["kind"] == "sensorimotor"
-        assert c["n"] > CFG.learner.n_min and c["length"] >= CFG.learner.l_min
+        assert c["n"] >= CFG.consolidate and c["length"] >= CFG.learner.l_min
+    # promoted by their matches (n > n_min), or moved as the session ended (consolidated)
+    assert sum(c["n"] <= CFG.learner.n_min for c in row["concepts"]) == \
+        learned[0].stats["consolidated"]
     # the protocol learns exactly what the same session learns on its own (same seed)
     _, _, _, scores = learned
     assert [(c["id"], c["n"], c["label"]) for c in row["concepts"]] == [
@@ -543,11 +546,12 @@ def test_label_vote_flag_reaches_the_scoring_of_a_real_session(learned):
         assert (score.label, score.purity) == (label, count / sum(votes.values()))
 
 
-def test_consolidation_at_the_end_of_a_learning_session_moves_short_term_concepts(learned):
+def test_consolidation_at_the_end_of_a_learning_session_moves_short_term_concepts():
     """--consolidate N: the same session, and then SM's concepts of N instances or more in LM."""
     from dataclasses import replace
 
-    plain, _, _, _ = learned
+    assert CFG.consolidate == 2  # the default
+    plain, _, _, _ = experiment._learn(replace(CFG, consolidate=0), 1)
     short = [(c.id, c.n) for c in plain.short_term]
     assert short, "nothing left in short-term memory: the comparison is empty"
 

@@ -11,8 +11,10 @@ from app.summary import compare, load_runs, summarize
 from smcl.errors import InputError
 from tests.conftest import SMCL, smcl_env
 
-# two sessions of 4 minutes: seeds 1 and 3 learn enough to score steps, seed 0 learns nothing
+# two sessions of 4 minutes without consolidation: seeds 1 and 3 learn enough to score steps,
+# seed 0 learns nothing (with it every seed's session 1 leaves concepts that act)
 SEEDS = (0, 1, 3)
+SHORT = ["--sessions", "2", "--learn-every", "2", "--minutes", "4", "--consolidate", "0"]
 
 
 @pytest.fixture(scope="module")
@@ -22,8 +24,8 @@ def runs(tmp_path_factory):
     paths = []
     for seed in SEEDS:
         path = out / f"seed{seed}.json"
-        done = subprocess.run([*SMCL, "experiment", "--sessions", "2", "--learn-every", "2",
-                               "--minutes", "4", "--seed", str(seed), "--json", str(path)],
+        done = subprocess.run([*SMCL, "experiment", *SHORT, "--seed", str(seed), "--json",
+                               str(path)],
                               cwd=out, env=smcl_env(), capture_output=True, text=True,
                               timeout=300)
         assert done.returncode == 0, done.stderr
@@ -139,9 +141,8 @@ def test_against_compares_seed_by_seed_with_runs_of_another_rule(runs, tmp_path)
     other = []
     for seed in (1, 3):
         path = tmp_path / f"paper{seed}.json"
-        done = subprocess.run([*SMCL, "experiment", "--sessions", "2", "--learn-every", "2",
-                               "--minutes", "4", "--seed", str(seed), "--prior", "0",
-                               "--lookback", "none", "--json", str(path)],
+        done = subprocess.run([*SMCL, "experiment", *SHORT, "--seed", str(seed), "--prior",
+                               "0", "--lookback", "none", "--json", str(path)],
                               cwd=tmp_path, env=smcl_env(), capture_output=True, text=True,
                               timeout=300)
         assert done.returncode == 0, done.stderr
