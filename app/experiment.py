@@ -135,6 +135,9 @@ class ExperimentConfig:
         all of them (a concept is born with two). 0: none, the paper's (a concept reaches
         long-term memory only by the match that takes it past ``n_min``). Measured in
         docs/experiment.md ("Consolidation").
+    consolidate_length : int
+        With `consolidate`: only short-term concepts at least this many samples long move
+        (0, default: any length).
     save_dir : str or None
         Where to write one rerun recording per session (``session-NN.rrd``); None: none.
     workers : int
@@ -160,6 +163,7 @@ class ExperimentConfig:
     corner_steps: int = CORNER_STEPS
     label_vote: str = "steps"
     consolidate: int = 2
+    consolidate_length: int = 0
     save_dir: str | None = None
     workers: int = field(default_factory=lambda: max(1, min(2, os.cpu_count() or 1)))
     learner: LearnerConfig = field(default_factory=LearnerConfig)
@@ -190,6 +194,10 @@ class ExperimentConfig:
                 or self.consolidate < 0):
             raise ConfigError(f"consolidate must be an integer >= 0 (0: none), got "
                               f"{self.consolidate!r}")
+        if (isinstance(self.consolidate_length, bool)
+                or not isinstance(self.consolidate_length, int) or self.consolidate_length < 0):
+            raise ConfigError(f"consolidate_length must be an integer >= 0 (0: any), got "
+                              f"{self.consolidate_length!r}")
         if self.label_vote not in LABEL_VOTES:
             raise ConfigError(f"label_vote must be one of {LABEL_VOTES}, got "
                               f"{self.label_vote!r}")
@@ -376,7 +384,7 @@ def _learn(cfg: ExperimentConfig, session: int, learner: ConceptLearner | None =
                      observers=[truth, *recording.observers, *observers]) as s:
             summary = s.run(minutes=cfg.minutes_of(session))
             if cfg.consolidate:  # learning stops: what short-term memory holds may move on
-                s.notify(learner.consolidate(cfg.consolidate))
+                s.notify(learner.consolidate(cfg.consolidate, cfg.consolidate_length))
     finally:
         recording.close()
     met = interactions(truth.kinds[first:], truth.things[first:], truth.in_range[first:],
@@ -625,6 +633,7 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
                      "alpha": cfg.learner.alpha, "l_min": cfg.learner.l_min,
                      "corner_steps": cfg.corner_steps, "label_vote": cfg.label_vote,
                      "consolidate": cfg.consolidate,
+                     "consolidate_length": cfg.consolidate_length,
                      "workers": cfg.workers},
         "learning_sessions": rows,
         "recognition": rec,
@@ -760,7 +769,10 @@ def format_table(result: dict) -> str:
         f"split: {_split_text(p)}, "
         f"corner steps: {p.get('corner_steps', 0)}, "
         f"labels by: {p.get('label_vote', 'steps')}, "
-        f"consolidate: {p.get('consolidate', 0) or 'no'}, seed {p['seed']})",
+        f"consolidate: {p.get('consolidate', 0) or 'no'}"
+        + (f" (from {p['consolidate_length']} samples)"
+           if p.get("consolidate") and p.get("consolidate_length") else "")
+        + f", seed {p['seed']})",
         "",
         f"{'learning session':>16} {'basic (of 4)':>13} {'extra':>6} {'partial':>8} "
         f"{'(unmerged)':>10} {'duplicate':>10} {'met cyl/cube/wall/corner':>25} "
@@ -940,6 +952,9 @@ def add_arguments(parser) -> None:
                         help="when a learning session ends, short-term concepts with at least N "
                              "instances move to long-term memory (default 2: all; 0: none, the "
                              "paper's)")
+    parser.add_argument("--consolidate-length", type=int, default=d.consolidate_length,
+                        metavar="L", help="with --consolidate: only short-term concepts at least "
+                                          "L samples long move (default 0: any)")
     parser.add_argument("--merge-partials", action="store_true",
                         help="fold concepts that are part of a longer one into it before "
                              "evaluation (smcl.subsumption)")
@@ -1021,6 +1036,7 @@ def _config_from_args(args) -> ExperimentConfig:
                             adapt=args.adapt,
                             corner_steps=args.corner_steps, label_vote=args.label_vote,
                             consolidate=args.consolidate,
+                            consolidate_length=args.consolidate_length,
                             behavior=behavior,
                             save_dir=args.save_dir,
                             learner=LearnerConfig(l_min=args.l_min, scale_quantile=args.quantile,

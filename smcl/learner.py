@@ -221,7 +221,7 @@ class ConceptLearner:
             events.extend(self._step(row))
         return events
 
-    def consolidate(self, min_instances: int) -> list[Event]:
+    def consolidate(self, min_instances: int, min_length: int = 0) -> list[Event]:
         """Move every short-term concept with at least `min_instances` instances to LM.
 
         Ours, not the paper's: meant for the moment learning stops (the experiment calls it at
@@ -235,6 +235,9 @@ class ConceptLearner:
         ----------
         min_instances : int
             At least 1. Concepts are born in SM with two instances, so 2 moves them all.
+        min_length : int
+            Only concepts at least this many samples long move (0, default: any). A motif
+            barely longer than ``l_min`` is more often a piece of its pattern.
 
         Returns
         -------
@@ -244,15 +247,18 @@ class ConceptLearner:
         Raises
         ------
         InputError
-            `min_instances` is not an integer >= 1; nothing moves.
+            `min_instances` is not an integer >= 1, or `min_length` not one >= 0; nothing moves.
         """
         if isinstance(min_instances, bool) or not isinstance(min_instances, (int, np.integer)) \
                 or min_instances < 1:
             raise InputError(f"min_instances must be an integer >= 1, got {min_instances!r}")
+        if isinstance(min_length, bool) or not isinstance(min_length, (int, np.integer)) \
+                or min_length < 0:
+            raise InputError(f"min_length must be an integer >= 0, got {min_length!r}")
         last = max(self.t - 1, 0)
         events: list[Event] = []
         for concept in self._sm.as_list():
-            if concept.n < min_instances:
+            if concept.n < min_instances or concept.length < min_length:
                 continue
             self._sm.remove(concept)
             evicted = self._lm.add(concept)

@@ -587,11 +587,22 @@ def test_consolidation_at_the_end_of_a_learning_session_moves_short_term_concept
     assert [c.id for c in strict.long_term] == [c.id for c in plain.long_term]
     with pytest.raises(ConfigError, match="consolidate must be an integer >= 0"):
         replace(CFG, consolidate=-1)
+    with pytest.raises(ConfigError, match="consolidate_length must be an integer >= 0"):
+        replace(CFG, consolidate_length=1.5)
+    # a length no short-term concept reaches moves none
+    longest = max(c.length for c in plain.short_term)
+    picky, _, _, _ = experiment._learn(replace(CFG, consolidate_length=longest + 1), 1)
+    assert [c.id for c in picky.long_term] == [c.id for c in plain.long_term]
     import argparse
 
     parser = argparse.ArgumentParser()
     experiment.add_arguments(parser)
     assert experiment.config_from_args(parser.parse_args([])).consolidate == \
         ExperimentConfig().consolidate
-    args = parser.parse_args(["--consolidate", "3"])
-    assert experiment.config_from_args(args).consolidate == 3
+    args = parser.parse_args(["--consolidate", "3", "--consolidate-length", "150"])
+    cfg = experiment.config_from_args(args)
+    assert (cfg.consolidate, cfg.consolidate_length) == (3, 150)
+    table = experiment.format_table({**run_experiment(replace(CFG, sessions=1, minutes=0.5,
+                                                              consolidate_length=150),
+                                                      progress=False)})
+    assert "consolidate: 2 (from 150 samples)" in table

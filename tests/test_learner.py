@@ -281,6 +281,13 @@ def test_consolidation_moves_the_short_term_concepts_with_enough_instances():
         with pytest.raises(InputError, match="min_instances"):
             learner.consolidate(bad)
         assert _snapshot(learner) == before
+    for bad in (-1, True, 2.5, None):
+        with pytest.raises(InputError, match="min_length"):
+            learner.consolidate(3, bad)
+        assert _snapshot(learner) == before
+    lengths = {c.id: c.length for c in learner.short_term}
+    assert learner.consolidate(3, max(lengths.values()) + 1) == []  # none is that long
+    assert _snapshot(learner) == before
     events = learner.consolidate(3)
     assert [(e.concept_id, e.n) for e in events] == short
     assert all(isinstance(e, Consolidation) and e.t == e.decided == learner.t - 1
@@ -307,3 +314,17 @@ def test_consolidation_into_a_full_long_term_memory_evicts_as_promotion_does():
     assert [e.concept_id for e in events if isinstance(e, Consolidation)] == short
     assert len(learner.long_term) == 1 and len(evicted) == len(short)
     assert held.id in evicted
+
+
+def test_consolidation_can_leave_the_short_concepts_in_short_term_memory():
+    X = planted_motifs(l_min=L_MIN, n_occurrences=4, seed=1).X
+    learner = ConceptLearner(_config())
+    learner.process(X)
+    lengths = sorted(c.length for c in learner.short_term)
+    assert len(set(lengths)) > 1, "the short-term concepts are of one length: nothing to tell"
+    cut = lengths[-1]
+    kept = [c.id for c in learner.short_term if c.length < cut]
+    moved = [c.id for c in learner.short_term if c.length >= cut]
+    events = learner.consolidate(2, cut)
+    assert [e.concept_id for e in events] == moved
+    assert [c.id for c in learner.short_term] == kept
