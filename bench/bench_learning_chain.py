@@ -74,12 +74,12 @@ class Chain:
     seconds: float
 
 
-def replay(data: dict, config: LearnerConfig, corner_steps: int, consolidate: int = 0
-           ) -> Chain:
+def replay(data: dict, config: LearnerConfig, corner_steps: int, consolidate: int = 0,
+           consolidate_length: int = 0) -> Chain:
     """Feed the recorded sessions to one lifelong learner; score it after each.
 
     With `consolidate`, each session ends as the protocol's does
-    (``ConceptLearner.consolidate``).
+    (``ConceptLearner.consolidate(consolidate, consolidate_length)``).
     """
     from app.scoring import TYPES
     from bench.bench_world_learning import score
@@ -92,7 +92,7 @@ def replay(data: dict, config: LearnerConfig, corner_steps: int, consolidate: in
     for end in data["ends"]:
         learner.process(data["X"][start:end])
         if consolidate:
-            learner.consolidate(consolidate)
+            learner.consolidate(consolidate, consolidate_length)
         start = int(end)
         scores = score(learner, data["kinds"][:start], data["things"][:start], corner_steps)
         basic.append(sum(s.category == "basic" for s in scores))
@@ -137,9 +137,10 @@ def main() -> None:
     for seed in (int(s) for s in args.seeds.split(",")):
         cfg = ExperimentConfig(seed=seed, workers=1, learn_minutes=args.learn_minutes)
         data = record(cfg, refresh=args.refresh)
-        a = replay(data, cfg.learner, cfg.corner_steps, cfg.consolidate)
+        a = replay(data, cfg.learner, cfg.corner_steps, cfg.consolidate, cfg.consolidate_length)
         b = replay(data, replace(cfg.learner, **changes), cfg.corner_steps,
-                   cfg.consolidate if args.consolidate is None else args.consolidate)
+                   cfg.consolidate if args.consolidate is None else args.consolidate,
+                   cfg.consolidate_length)
         base.append(a)
         other.append(b)
         print(f"seed {seed}: basic held {a.basic} -> {b.basic}, partial {a.partial_new} -> "

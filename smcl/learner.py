@@ -260,14 +260,19 @@ class ConceptLearner:
         for concept in self._sm.as_list():
             if concept.n < min_instances or concept.length < min_length:
                 continue
-            self._sm.remove(concept)
-            evicted = self._lm.add(concept)
             self.stats["consolidated"] += 1
             events.append(Consolidation(t=last, decided=last, concept_id=concept.id,
                                         n=concept.n))
-            if evicted is not None:
-                events.append(Eviction(t=last, decided=last, memory="long", item=evicted.id))
+            events.extend(self._to_long_term(concept, last, last))
         return events
+
+    def _to_long_term(self, concept: Concept, t: int, now: int) -> list[Event]:
+        """Move `concept` from SM to LM; return the eviction it caused there, if any."""
+        self._sm.remove(concept)
+        evicted = self._lm.add(concept)
+        if evicted is None:
+            return []
+        return [Eviction(t=t, decided=now, memory="long", item=evicted.id)]
 
     def _step(self, x: np.ndarray) -> list[Event]:
         t = self.t
@@ -324,12 +329,9 @@ class ConceptLearner:
             events.extend(self._accommodate(sm, data, start, t, now, "short"))
             concept = sm.concept
             if self.enabled and concept.n > c.n_min:  # lines 10-12
-                self._sm.remove(concept)
-                evicted = self._lm.add(concept)
                 self.stats["promotions"] += 1
                 events.append(Promotion(t=t, decided=now, concept_id=concept.id, n=concept.n))
-                if evicted is not None:
-                    events.append(Eviction(t=t, decided=now, memory="long", item=evicted.id))
+                events.extend(self._to_long_term(concept, t, now))
             return events
         if not self.enabled:
             return events

@@ -124,7 +124,8 @@ def test_a_replayed_chain_learns_what_the_protocol_learns():
                            learner=LearnerConfig(l_min=60))
     data = record(cfg, cache=None)
     assert list(data["sessions"]) == [1, 3] and data["ends"][-1] == len(data["X"]) == 2 * 3600
-    chain = replay(data, cfg.learner, cfg.corner_steps, cfg.consolidate)
+    chain = replay(data, cfg.learner, cfg.corner_steps, cfg.consolidate,
+                   cfg.consolidate_length)
     learned = list(_learn_chain(cfg, cfg.learning_sessions))
     for scores, outcome in zip(chain.scores, learned, strict=True):
         assert [(s.id, s.n, s.label, s.category) for s in scores] == [
@@ -137,7 +138,8 @@ def test_a_replayed_chain_learns_what_the_protocol_learns():
     assert any(o.scores for o in learned)  # something was learned to compare
     # without consolidation the chain is another one, and the replay follows it too
     plain = replace(cfg, consolidate=0)
-    chain = replay(data, plain.learner, plain.corner_steps, plain.consolidate)
+    chain = replay(data, plain.learner, plain.corner_steps, plain.consolidate,
+                   plain.consolidate_length)
     learned = list(_learn_chain(plain, plain.learning_sessions))
     assert [[(s.id, s.n) for s in scores] for scores in chain.scores] == [
         [(s.id, s.n) for s in o.scores] for o in learned]
