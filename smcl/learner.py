@@ -249,12 +249,8 @@ class ConceptLearner:
         InputError
             `min_instances` is not an integer >= 1, or `min_length` not one >= 0; nothing moves.
         """
-        if isinstance(min_instances, bool) or not isinstance(min_instances, (int, np.integer)) \
-                or min_instances < 1:
-            raise InputError(f"min_instances must be an integer >= 1, got {min_instances!r}")
-        if isinstance(min_length, bool) or not isinstance(min_length, (int, np.integer)) \
-                or min_length < 0:
-            raise InputError(f"min_length must be an integer >= 0, got {min_length!r}")
+        _require_count("min_instances", min_instances, 1)
+        _require_count("min_length", min_length, 0)
         last = max(self.t - 1, 0)
         events: list[Event] = []
         for concept in self._sm.as_list():
@@ -501,3 +497,9 @@ def _relative(result: MatchResult) -> float:
 def _seen(concept: Concept, occ: tuple[int, int]) -> bool:
     """Whether `occ` overlaps an instance of `concept` (``smcl.motif.SAME_STRETCH``)."""
     return any(same_instance(occ, o) for o in concept.occurrences)
+
+
+def _require_count(name: str, value, least: int) -> None:
+    """Raise `InputError` naming `name` unless `value` is an integer (not a bool) >= `least`."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
+        raise InputError(f"{name} must be an integer >= {least}, got {value!r}")

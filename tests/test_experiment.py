@@ -602,7 +602,7 @@ def test_consolidation_at_the_end_of_a_learning_session_moves_short_term_concept
     args = parser.parse_args(["--consolidate", "3", "--consolidate-length", "150"])
     cfg = experiment.config_from_args(args)
     assert (cfg.consolidate, cfg.consolidate_length) == (3, 150)
-    table = experiment.format_table({**run_experiment(replace(CFG, sessions=1, minutes=0.5,
-                                                              consolidate_length=150),
-                                                      progress=False)})
+    table = experiment.format_table(run_experiment(replace(CFG, sessions=1, minutes=0.5,
+                                                           consolidate_length=150),
+                                                   progress=False))
     assert "consolidate: 2 (from 150 samples)" in table
