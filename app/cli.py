@@ -110,10 +110,7 @@ def _parser() -> argparse.ArgumentParser:
                      help="start from the long-term memory saved in FILE")
     run.add_argument("--concepts-out", metavar="FILE", default=None,
                      help="save the long-term memory to FILE at the end (also when interrupted)")
-    run.add_argument("--consolidate", type=int, default=0, metavar="N",
-                     help="at the end, short-term concepts with at least N instances move to "
-                          "long-term memory (default 0: none, the paper's; smcl experiment "
-                          "consolidates at 2)")
+    _add_consolidate(run, "at the end")
     run.add_argument("--record-stream", metavar="PATH", default=None,
                      help="write the sensorimotor stream to PATH (.npz or .csv) and its ground "
                           "truth beside it (PATH's stem + .truth + suffix)")
@@ -142,10 +139,7 @@ def _parser() -> argparse.ArgumentParser:
     learn.add_argument("--save", metavar="FILE.rrd", default=None,
                        help="write a rerun recording of the signals, change scores, memories "
                             "and events")
-    learn.add_argument("--consolidate", type=int, default=0, metavar="N",
-                       help="at the stream's end, short-term concepts with at least N instances "
-                            "move to long-term memory (default 0: none, the paper's; smcl "
-                            "experiment consolidates at 2)")
+    _add_consolidate(learn, "at the stream's end")
     learn.add_argument("--json", metavar="PATH", default=None, help="write a summary to PATH")
     learn.add_argument("--quiet", action="store_true", help="no progress lines")
 
@@ -439,6 +433,20 @@ def _load_long_term(learner: Any, path: str) -> None:
           flush=True)
 
 
+def _add_consolidate(parser: argparse.ArgumentParser, when: str) -> None:
+    """Give `parser` the ``--consolidate N`` flag of ``smcl run`` and ``smcl learn``."""
+    parser.add_argument("--consolidate", type=int, default=0, metavar="N",
+                        help=f"{when}, short-term concepts with at least N instances move to "
+                             "long-term memory (default 0: none, the paper's; smcl experiment "
+                             "consolidates at 2)")
+
+
+def _check_consolidate(args: argparse.Namespace) -> None:
+    """Refuse a negative ``--consolidate`` before anything runs."""
+    if args.consolidate < 0:
+        raise RunError(f"--consolidate must be an integer >= 0 (0: none), got {args.consolidate}")
+
+
 def _check_output(path: str | None, flag: str, suffixes: tuple[str, ...] = (), *,
                   directory: bool = False) -> None:
     """Refuse an output path that cannot be written, before any work is done.
@@ -549,8 +557,7 @@ def run(args: argparse.Namespace) -> int:
         raise RunError(f"--speed must be positive and finite, got {args.speed}")
     if args.seed < 0:
         raise RunError(f"--seed must be a non-negative integer, got {args.seed}")
-    if args.consolidate < 0:
-        raise RunError(f"--consolidate must be an integer >= 0 (0: none), got {args.consolidate}")
+    _check_consolidate(args)
     _check_output(args.concepts_out, "--concepts-out")
     _check_output(args.record_stream, "--record-stream", (".npz", ".csv"))
     _check_output(args.json, "--json")
@@ -706,8 +713,7 @@ def learn(args: argparse.Namespace) -> int:
 
     if args.hz is not None and not (math.isfinite(args.hz) and args.hz > 0):
         raise RunError(f"--hz must be a positive number, got {args.hz}")
-    if args.consolidate < 0:
-        raise RunError(f"--consolidate must be an integer >= 0 (0: none), got {args.consolidate}")
+    _check_consolidate(args)
     _check_output(args.concepts_out, "--concepts-out")
     _check_output(args.save, "--save", (".rrd",))
     _check_output(args.json, "--json")
