@@ -114,9 +114,9 @@ class ExperimentConfig:
         open problem). False (default): every concept behavior competes on its own, the paper's
         reading. Measured in docs/experiment.md.
     containment, defer_length : float
-        With `defer_parts`: `find_parts`'s ``containment`` (how much worse than among its own
-        exemplars a part may fit in its whole's; default 0.7) and ``length_ratio`` (a part is at
-        most this share of its whole's length; default 0.9).
+        With `defer_parts` or `consolidate_skip_parts`: `find_parts`'s ``containment`` (how
+        much worse than among its own exemplars a part may fit in its whole's; default 0.7)
+        and ``length_ratio`` (a part is at most this share of its whole's length; default 0.9).
     adapt : bool
         Evaluation sessions run a learner too, disabled (``enabled = False``: detection and
         matching, no discovery or promotion), over a copy of the session's concepts, so that
@@ -138,6 +138,12 @@ class ExperimentConfig:
     consolidate_length : int
         With `consolidate`: only short-term concepts at least this many samples long move
         (0, default: any length).
+    consolidate_skip_parts : bool
+        With `consolidate`: a short-term concept that is a part of a long-term one
+        (`smcl.subsumption.find_parts` with `containment` and `defer_length`, wholes from
+        long-term memory only; no ground truth) stays in short-term memory: long-term memory
+        already holds its pattern. False (default): parts move too. Measured in
+        docs/experiment.md.
     save_dir : str or None
         Where to write one rerun recording per session (``session-NN.rrd``); None: none.
     workers : int
@@ -164,6 +170,7 @@ class ExperimentConfig:
     label_vote: str = "steps"
     consolidate: int = 2
     consolidate_length: int = 0
+    consolidate_skip_parts: bool = False
     save_dir: str | None = None
     workers: int = field(default_factory=lambda: max(1, min(2, os.cpu_count() or 1)))
     learner: LearnerConfig = field(default_factory=LearnerConfig)
@@ -384,7 +391,8 @@ def _learn(cfg: ExperimentConfig, session: int, learner: ConceptLearner | None =
                      observers=[truth, *recording.observers, *observers]) as s:
             summary = s.run(minutes=cfg.minutes_of(session))
             if cfg.consolidate:  # learning stops: what short-term memory holds may move on
-                s.notify(learner.consolidate(cfg.consolidate, cfg.consolidate_length))
+                s.notify(learner.consolidate(cfg.consolidate, cfg.consolidate_length,
+                                             exclude=_held_parts(cfg, learner)))
     finally:
         recording.close()
     met = interactions(truth.kinds[first:], truth.things[first:], truth.in_range[first:],
@@ -392,6 +400,19 @@ def _learn(cfg: ExperimentConfig, session: int, learner: ConceptLearner | None =
     summary["met"] = {k: sum(i.kind == k for i in met) for k in TYPES}
     return learner, truth, summary, score_long_term(learner, truth, cfg.corner_steps,
                                                     cfg.label_vote)
+
+
+def _held_parts(cfg: ExperimentConfig, learner: ConceptLearner) -> set[int]:
+    """Ids of the short-term concepts that are parts of long-term ones, if the config skips them.
+
+    The learner's own memories alone (`smcl.subsumption.find_parts`): no ground truth.
+    """
+    if not cfg.consolidate_skip_parts:
+        return set()
+    short, long = list(learner.short_term), list(learner.long_term)
+    parts = find_parts(short + long, cfg.learner.n_sensors, containment=cfg.containment,
+                       length_ratio=cfg.defer_length, wholes={c.id for c in long})
+    return {c.id for c in short if c.id in parts}
 
 
 def score_long_term(learner: ConceptLearner, truth: TruthLog,
@@ -634,6 +655,7 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
                      "corner_steps": cfg.corner_steps, "label_vote": cfg.label_vote,
                      "consolidate": cfg.consolidate,
                      "consolidate_length": cfg.consolidate_length,
+                     "consolidate_skip_parts": cfg.consolidate_skip_parts,
                      "workers": cfg.workers},
         "learning_sessions": rows,
         "recognition": rec,
@@ -772,6 +794,8 @@ def format_table(result: dict) -> str:
         f"consolidate: {p.get('consolidate', 0) or 'no'}"
         + (f" (from {p['consolidate_length']} samples)"
            if p.get("consolidate") and p.get("consolidate_length") else "")
+        + (" (not parts of long-term concepts)"
+           if p.get("consolidate") and p.get("consolidate_skip_parts") else "")
         + f", seed {p['seed']})",
         "",
         f"{'learning session':>16} {'basic (of 4)':>13} {'extra':>6} {'partial':>8} "
@@ -955,6 +979,11 @@ def add_arguments(parser) -> None:
     parser.add_argument("--consolidate-length", type=int, default=d.consolidate_length,
                         metavar="L", help="with --consolidate: only short-term concepts at least "
                                           "L samples long move (default 0: any)")
+    parser.add_argument("--consolidate-skip-parts", action=argparse.BooleanOptionalAction,
+                        default=d.consolidate_skip_parts,
+                        help="with --consolidate: a short-term concept found part of a "
+                             "long-term one, on their exemplars (smcl.subsumption.find_parts, "
+                             "--containment, --defer-length), stays in short-term memory")
     parser.add_argument("--merge-partials", action="store_true",
                         help="fold concepts that are part of a longer one into it before "
                              "evaluation (smcl.subsumption)")
@@ -967,10 +996,12 @@ def add_arguments(parser) -> None:
                              "to them: each whole takes its evidence, so the part is never more "
                              "active than a whole of it (smcl.subsumption.find_parts)")
     parser.add_argument("--containment", type=float, default=d.containment, metavar="C",
-                        help="with --defer-parts: a part fits in its whole's exemplars at most C "
+                        help="with --defer-parts or --consolidate-skip-parts: a part fits in its "
+                             "whole's exemplars at most C "
                              "times worse than among its own")
     parser.add_argument("--defer-length", type=float, default=d.defer_length, metavar="R",
-                        help="with --defer-parts: a part is at most R times its whole's length")
+                        help="with --defer-parts or --consolidate-skip-parts: a part is at most R "
+                             "times its whole's length")
     parser.add_argument("--adapt", action="store_true",
                         help="evaluation sessions run the learner disabled: matches accommodate "
                              "the concepts (and add exemplars); no discovery or promotion")
@@ -1037,6 +1068,7 @@ def _config_from_args(args) -> ExperimentConfig:
                             corner_steps=args.corner_steps, label_vote=args.label_vote,
                             consolidate=args.consolidate,
                             consolidate_length=args.consolidate_length,
+                            consolidate_skip_parts=args.consolidate_skip_parts,
                             behavior=behavior,
                             save_dir=args.save_dir,
                             learner=LearnerConfig(l_min=args.l_min, scale_quantile=args.quantile,

@@ -30,7 +30,7 @@ lag after the change happened.
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Iterable
+from collections.abc import Collection, Iterable
 
 import numpy as np
 
@@ -221,7 +221,8 @@ class ConceptLearner:
             events.extend(self._step(row))
         return events
 
-    def consolidate(self, min_instances: int, min_length: int = 0) -> list[Event]:
+    def consolidate(self, min_instances: int, min_length: int = 0, *,
+                    exclude: Collection[int] = ()) -> list[Event]:
         """Move every short-term concept with at least `min_instances` instances to LM.
 
         Ours, not the paper's: meant for the moment learning stops (the experiment calls it at
@@ -238,6 +239,9 @@ class ConceptLearner:
         min_length : int
             Only concepts at least this many samples long move (0, default: any). A motif
             barely longer than ``l_min`` is more often a piece of its pattern.
+        exclude : collection of int
+            Ids of short-term concepts that stay where they are (the experiment's
+            ``consolidate_skip_parts``: those long-term memory already holds as a part).
 
         Returns
         -------
@@ -254,7 +258,8 @@ class ConceptLearner:
         last = max(self.t - 1, 0)
         events: list[Event] = []
         for concept in self._sm.as_list():
-            if concept.n < min_instances or concept.length < min_length:
+            if (concept.n < min_instances or concept.length < min_length
+                    or concept.id in exclude):
                 continue
             self.stats["consolidated"] += 1
             events.append(Consolidation(t=last, decided=last, concept_id=concept.id,

@@ -25,7 +25,7 @@ evidence, so the part is never more active than a whole of it.
 from __future__ import annotations
 
 import copy
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 
 import numpy as np
 
@@ -121,7 +121,8 @@ def merge_subsumed(concepts: Sequence, *, n_dims: int, level: float = 0.05,
 
 
 def find_parts(concepts: Sequence, n_sensors: int, *, containment: float = 0.7,
-               length_ratio: float = 0.9) -> dict[int, tuple[int, ...]]:
+               length_ratio: float = 0.9, wholes: Collection[int] | None = None
+               ) -> dict[int, tuple[int, ...]]:
     """Return ``{id of a part: ids of the wholes it is part of}``, judged on the exemplars.
 
     For each concept A with at least two exemplars, the *core* of each exemplar (its central
@@ -150,6 +151,9 @@ def find_parts(concepts: Sequence, n_sensors: int, *, containment: float = 0.7,
     length_ratio : float in (0, 1]
         A part is at most this share of its whole's length (default 0.9: pieces, not two
         readings of one pattern at nearly one length).
+    wholes : collection of int, optional
+        Only the concepts of these ids may be wholes (e.g. the long-term memory, when asking
+        which short-term concepts it already holds); None (default): any of `concepts`.
 
     Raises
     ------
@@ -180,16 +184,17 @@ def find_parts(concepts: Sequence, n_sensors: int, *, containment: float = 0.7,
         spread = _median_fit(cores, own, skip_own=True)
         if not np.isfinite(spread):
             continue
-        wholes = []
+        found = []
         for whole in concepts:
             if (whole.id == part.id or whole.id not in banks
+                    or (wholes is not None and whole.id not in wholes)
                     or whole.length * length_ratio < part.length):
                 continue
             fit = _median_fit(cores, banks[whole.id])
             if fit <= containment * spread:
-                wholes.append((fit, -whole.length, whole.id))
-        if wholes:
-            out[part.id] = tuple(w[2] for w in sorted(wholes))
+                found.append((fit, -whole.length, whole.id))
+        if found:
+            out[part.id] = tuple(w[2] for w in sorted(found))
     return out
 
 

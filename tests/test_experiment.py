@@ -606,3 +606,37 @@ def test_consolidation_at_the_end_of_a_learning_session_moves_short_term_concept
                                                            consolidate_length=150),
                                                    progress=False))
     assert "consolidate: 2 (from 150 samples)" in table
+
+
+def test_consolidation_can_leave_the_parts_of_long_term_concepts_in_short_term_memory():
+    """--consolidate-skip-parts: SM's concepts that LM holds as parts (find_parts) stay in SM."""
+    from dataclasses import replace
+
+    from smcl.subsumption import find_parts
+
+    assert ExperimentConfig().consolidate_skip_parts is False  # the default: parts move too
+    cfg = replace(CFG, seed=3, minutes=6)  # a session whose LM holds some of SM's concepts
+    plain, _, _, _ = experiment._learn(replace(cfg, consolidate=0), 1)
+    short, long = list(plain.short_term), list(plain.long_term)
+    assert short and long, "an empty memory: nothing to tell apart"
+    # the learner's own memories decide, wholes from long-term memory only
+    parts = find_parts(short + long, cfg.learner.n_sensors, containment=cfg.containment,
+                       length_ratio=cfg.defer_length, wholes={c.id for c in long})
+    held = {c.id for c in short if c.id in parts}
+    skip = replace(cfg, consolidate_skip_parts=True)
+    assert experiment._held_parts(skip, plain) == held
+    assert experiment._held_parts(cfg, plain) == set()
+    assert held, "no short-term concept is part of a long-term one: the test would be empty"
+    assert held != {c.id for c in short}, "every short-term concept is a part: nothing moves"
+    learner, _, _, scores = experiment._learn(skip, 1)
+    assert [c.id for c in learner.long_term] == [c.id for c in long] + [
+        c.id for c in short if c.id not in held]
+    assert {c.id for c in learner.short_term} == held
+    assert [s.id for s in scores] == [c.id for c in learner.long_term]
+    import argparse
+
+    parser = argparse.ArgumentParser()
+    experiment.add_arguments(parser)
+    assert experiment.config_from_args(
+        parser.parse_args(["--consolidate-skip-parts"])).consolidate_skip_parts is True
+    assert experiment.config_from_args(parser.parse_args([])).consolidate_skip_parts is False

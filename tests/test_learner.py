@@ -328,3 +328,16 @@ def test_consolidation_can_leave_the_short_concepts_in_short_term_memory():
     events = learner.consolidate(2, cut)
     assert [e.concept_id for e in events] == moved
     assert [c.id for c in learner.short_term] == kept
+
+
+def test_consolidation_leaves_the_excluded_concepts_in_short_term_memory():
+    X = planted_motifs(l_min=L_MIN, n_occurrences=4, seed=1).X
+    learner = ConceptLearner(_config())
+    learner.process(X)
+    short = [c.id for c in learner.short_term]
+    assert len(short) > 1, "one short-term concept: nothing to tell apart"
+    stay = {short[0], 10_000}  # an id no concept has changes nothing
+    events = learner.consolidate(2, exclude=stay)
+    assert [e.concept_id for e in events] == short[1:]
+    assert [c.id for c in learner.short_term] == [short[0]]
+    assert learner.stats["consolidated"] == len(short) - 1

@@ -113,6 +113,9 @@ def test_a_concept_whose_instances_lie_inside_a_longer_ones_is_its_part(memory):
     assert find_parts([noisy, part], 8) == {2: (4,)}
     assert find_parts([noisy, whole, part], 8) == {2: (1, 4)}
     assert find_parts([noisy, whole, part], 8, containment=0.6) == {2: (1,)}
+    # wholes may be limited to some concepts (the long-term memory): the others hold no part
+    assert find_parts([noisy, whole, part], 8, wholes={4}) == {2: (4,)}
+    assert find_parts([noisy, whole, part], 8, wholes=set()) == {}
 
 
 def test_finding_parts_refuses_bad_settings(memory):
