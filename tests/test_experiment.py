@@ -640,3 +640,6 @@ def test_consolidation_can_leave_the_parts_of_long_term_concepts_in_short_term_m
     assert experiment.config_from_args(
         parser.parse_args(["--consolidate-skip-parts"])).consolidate_skip_parts is True
     assert experiment.config_from_args(parser.parse_args([])).consolidate_skip_parts is False
+    result = run_experiment(replace(skip, sessions=1, minutes=0.5), progress=False)
+    assert result["protocol"]["consolidate_skip_parts"] is True
+    assert "consolidate: 2 (not parts of long-term concepts)" in experiment.format_table(result)
