@@ -410,9 +410,9 @@ def _held_parts(cfg: ExperimentConfig, learner: ConceptLearner) -> set[int]:
     if not cfg.consolidate_skip_parts:
         return set()
     short, long = list(learner.short_term), list(learner.long_term)
-    parts = find_parts(short + long, cfg.learner.n_sensors, containment=cfg.containment,
-                       length_ratio=cfg.defer_length, wholes={c.id for c in long})
-    return {c.id for c in short if c.id in parts}
+    return set(find_parts(short + long, cfg.learner.n_sensors, containment=cfg.containment,
+                          length_ratio=cfg.defer_length, parts={c.id for c in short},
+                          wholes={c.id for c in long}))
 
 
 def score_long_term(learner: ConceptLearner, truth: TruthLog,

@@ -121,8 +121,8 @@ def merge_subsumed(concepts: Sequence, *, n_dims: int, level: float = 0.05,
 
 
 def find_parts(concepts: Sequence, n_sensors: int, *, containment: float = 0.7,
-               length_ratio: float = 0.9, wholes: Collection[int] | None = None
-               ) -> dict[int, tuple[int, ...]]:
+               length_ratio: float = 0.9, parts: Collection[int] | None = None,
+               wholes: Collection[int] | None = None) -> dict[int, tuple[int, ...]]:
     """Return ``{id of a part: ids of the wholes it is part of}``, judged on the exemplars.
 
     For each concept A with at least two exemplars, the *core* of each exemplar (its central
@@ -151,9 +151,10 @@ def find_parts(concepts: Sequence, n_sensors: int, *, containment: float = 0.7,
     length_ratio : float in (0, 1]
         A part is at most this share of its whole's length (default 0.9: pieces, not two
         readings of one pattern at nearly one length).
-    wholes : collection of int, optional
-        Only the concepts of these ids may be wholes (e.g. the long-term memory, when asking
-        which short-term concepts it already holds); None (default): any of `concepts`.
+    parts, wholes : collection of int, optional
+        Only the concepts of these ids may be parts, and only those of these wholes (e.g. the
+        short-term memory and the long-term memory, when asking which short-term concepts the
+        long-term memory already holds); None (default): any of `concepts`.
 
     Raises
     ------
@@ -177,7 +178,7 @@ def find_parts(concepts: Sequence, n_sensors: int, *, containment: float = 0.7,
     banks = {c.id: _series(c.exemplars, n_sensors) for c in concepts if len(c.exemplars)}
     out: dict[int, tuple[int, ...]] = {}
     for part in concepts:
-        if len(part.exemplars) < 2:
+        if len(part.exemplars) < 2 or (parts is not None and part.id not in parts):
             continue
         cores = [_core(e, part.length, n_sensors) for e in part.exemplars]
         own = banks[part.id]

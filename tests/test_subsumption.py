@@ -116,6 +116,7 @@ def test_a_concept_whose_instances_lie_inside_a_longer_ones_is_its_part(memory):
     # wholes may be limited to some concepts (the long-term memory): the others hold no part
     assert find_parts([noisy, whole, part], 8, wholes={4}) == {2: (4,)}
     assert find_parts([noisy, whole, part], 8, wholes=set()) == {}
+    assert find_parts([noisy, whole, part], 8, parts={1, 4}) == {}  # nor these parts
 
 
 def test_finding_parts_refuses_bad_settings(memory):
