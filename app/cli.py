@@ -707,6 +707,7 @@ class StreamSession:
 
 def learn(args: argparse.Namespace) -> int:
     """Run ``smcl learn``: the concept learner over a recorded stream."""
+    from app.session import notify_observers
     from app.streams import read_stream
     from smcl import LearnerConfig
     from smcl.learner import ConceptLearner
@@ -767,10 +768,7 @@ def learn(args: argparse.Namespace) -> int:
                     for o in observers:
                         o.on_step(session, record, events)
                 if args.consolidate:
-                    events = learner.consolidate(args.consolidate)
-                    for o in observers:
-                        if hasattr(o, "on_events"):
-                            o.on_events(session, events)
+                    notify_observers(observers, session, learner.consolidate(args.consolidate))
             except KeyboardInterrupt:
                 interrupted = True
                 print(f"interrupted at sample {learner.t} of {len(stream)}", file=sys.stderr,

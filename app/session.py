@@ -81,6 +81,20 @@ class Observer(Protocol):
     # optional: ``on_events(session, events)``, learner events between steps (`Session.notify`)
 
 
+def notify_observers(observers: Iterable, session: Any, events: list) -> None:
+    """Hand `events` that came between steps to those of `observers` that take them.
+
+    An observer takes them with ``on_events(session, events)``; one without that method is
+    skipped. `Session.notify` and ``smcl learn`` (no world, a stand-in session) both use it.
+    """
+    if not events:
+        return
+    for o in observers:
+        hook = getattr(o, "on_events", None)
+        if hook is not None:
+            hook(session, events)
+
+
 class Session:
     """One robot session: a world, its behaviors, and optionally a learner.
 
@@ -228,10 +242,7 @@ class Session:
         if not events:
             return
         self.n_events += len(events)
-        for o in self.observers:
-            hook = getattr(o, "on_events", None)
-            if hook is not None:
-                hook(self, events)
+        notify_observers(self.observers, self, events)
 
     def close(self) -> None:
         """Close the world and notify the observers. Safe to call twice."""

@@ -195,3 +195,38 @@ def test_summary_is_strict_json():
         out = s.run(steps=0)
     assert out["stats"]["min_distance"] is None
     json.dumps(out, allow_nan=False)
+
+
+def test_notify_hands_events_between_steps_to_the_observers_that_take_them():
+    from app.session import notify_observers
+
+    class Quiet:
+        def on_reset(self, session):
+            pass
+
+        def on_step(self, session, record, events):
+            pass
+
+        def on_close(self, session):
+            pass
+
+    class Taker(Quiet):
+        def __init__(self):
+            self.got = []
+
+        def on_events(self, session, events):
+            self.got.append((session, list(events)))
+
+    class Other(Quiet):  # no on_events: skipped, not an error
+        pass
+
+    a, b = Taker(), Taker()
+    with Session(seed=0, behaviors=[Avoid(), Wander()], observers=[a, Other(), b]) as s:
+        s.notify([])
+        s.notify(["x", "y"])
+        assert s.n_events == 2
+    assert a.got == b.got == [(s, ["x", "y"])]
+    stand_in = object()
+    notify_observers([a, Other()], stand_in, ["z"])
+    notify_observers([a], stand_in, [])
+    assert a.got[-1] == (stand_in, ["z"]) and len(a.got) == 2
