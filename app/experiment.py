@@ -622,7 +622,9 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
                     report(f"evaluated session {r['session']}")
         finally:
             if pool is not None:
-                pool.shutdown()
+                # an interrupt (or an error) cancels the sessions not started yet; without it
+                # the pool would run every one of them before the run could end
+                pool.shutdown(cancel_futures=True)
     rows = learning_rows(cfg, learned)
     rec = recognition.as_dict()
     rec["per_block"] = {str(b): t.as_dict()["accuracy"] for b, t in sorted(per_block.items())}

@@ -300,6 +300,30 @@ def test_a_recorded_session_learns_the_same_offline(tmp_path):
     assert offline["concepts"] == run["concepts"]
 
 
+def test_a_signal_to_a_parallel_experiment_cancels_the_sessions_not_started(tmp_path):
+    # learning session 1 done, its nine evaluation sessions queued for two workers: the signal
+    # lands while the first of them run; the rest must not start (they once all ran first)
+    proc = subprocess.Popen(
+        [*SMCL, "experiment", "--sessions", "20", "--learn-every", "10", "--minutes", "2",
+         "--workers", "2", "--quiet", "--save-concepts", "lm", "--save", "rec"],
+        cwd=tmp_path, env=smcl_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 180
+        while not (tmp_path / "lm" / "session-01.npz").exists() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=180)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err
+    assert "smcl experiment: interrupted" in err
+    assert [p.name for p in (tmp_path / "lm").glob("session-*.npz")] == ["session-01.npz"]
+    started = sorted(p.name for p in (tmp_path / "rec").glob("session-*.rrd"))
+    assert "session-01.rrd" in started and "session-11.rrd" not in started
+    evaluations = [n for n in started if n != "session-01.rrd"]
+    assert len(evaluations) < 9, started
+
+
 def test_a_signal_mid_experiment_keeps_the_finished_sessions_concepts(tmp_path):
     proc = subprocess.Popen(
         [*SMCL, "experiment", "--sessions", "20", "--learn-every", "1", "--minutes", "2",
