@@ -650,6 +650,7 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
                      "explained": cfg.learner.explained,
                      "split": cfg.learner.split, "split_min": cfg.learner.split_min,
                      "split_depth": cfg.learner.split_depth,
+                     "split_mu": cfg.learner.split_mu,
                      "split_active": cfg.learner.split_active,
                      "exemplar_margin": cfg.learner.exemplar_margin, "grow": cfg.learner.grow,
                      "grow_min": cfg.learner.grow_min, "zeta": cfg.learner.zeta,
@@ -754,7 +755,7 @@ def _split_text(p: dict) -> str:
         return "False"
     depth = f", depth {p['split_depth']}" if p.get("split_depth") else ""
     return (f"True (from {p['split_min']} exemplars a side, moving from "
-            f"{p.get('split_active', 0.1):g}{depth})")
+            f"{p.get('split_active', 0.1):g}{depth}, mu from {p.get('split_mu', 'pairs')})")
 
 
 def format_table(result: dict) -> str:
@@ -959,6 +960,10 @@ def add_arguments(parser) -> None:
     parser.add_argument("--split-depth", type=int, default=d.learner.split_depth, metavar="N",
                         help="with --split: a concept that N splits made splits no more "
                              "(default: no limit)")
+    parser.add_argument("--split-mu", choices=("center", "pairs"), default=d.learner.split_mu,
+                        help="with --split: the new concept's mu from its instances' distances "
+                             "to its center (center, default) or to each other (pairs, the "
+                             "rule of sessions 18-24)")
     parser.add_argument("--horizon", type=int, default=d.behavior.horizon,
                         help="time constant (steps) of a concept behavior's prediction error; "
                              "0 = the paper's mean since the replay started (default 1 with "
@@ -1083,7 +1088,8 @@ def _config_from_args(args) -> ExperimentConfig:
                                                   explained=args.explained,
                                                   split=args.split, split_min=args.split_min,
                                                   split_active=args.split_active,
-                                                  split_depth=args.split_depth),
+                                                  split_depth=args.split_depth,
+                                                  split_mu=args.split_mu),
                             **kwargs)
 
 

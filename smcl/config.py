@@ -178,6 +178,11 @@ class LearnerConfig:
     split_depth : int or None
         A concept that this many splits made (its own and its ancestors') splits no more.
         None: no limit.
+    split_mu : {"center", "pairs"}
+        How a split's new concept takes its ``mu`` and ``sigma``: ``"center"`` (default since
+        session 25) from its instances' distances to its center, as accommodation keeps them;
+        ``"pairs"`` (sessions 18-24) from their pairwise distances, as a discovery's
+        (`smcl.split`; docs/learner.md has both measured).
     hankel_window : int or None
         Length w of each Hankel column (Algorithm 1's M); None means ``l_min // 10`` (paper: 12).
     hankel_columns : int or None
@@ -271,6 +276,7 @@ class LearnerConfig:
     split_active: float = 0.1
     split_still: float = 0.02
     split_depth: int | None = None
+    split_mu: str = "center"
     # --- change point discovery (RSST)
     hankel_window: int | None = None
     hankel_columns: int | None = None
@@ -463,6 +469,8 @@ class LearnerConfig:
             raise ConfigError(
                 f"split_depth must be an integer >= 1 or None, got {self.split_depth!r}"
             )
+        if self.split_mu not in ("center", "pairs"):
+            raise ConfigError(f"split_mu must be 'center' or 'pairs', got {self.split_mu!r}")
         if not self.split_still < self.split_active:
             raise ConfigError(
                 f"split_still ({self.split_still}) must be below split_active "

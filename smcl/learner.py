@@ -391,7 +391,7 @@ class ConceptLearner:
                           min_group=c.split_min, depth=c.split_depth)
         if plan is None:
             return []
-        child = split(concept, plan, new_id=self._next_id, born=t)
+        child = split(concept, plan, new_id=self._next_id, born=t, mu=c.split_mu)
         self._next_id += 1
         self.stats["splits"] += 1
         events: list[Event] = [Split(t=t, decided=now, concept_id=concept.id, new_id=child.id,

@@ -19,9 +19,14 @@ the most even split decides; ties go to the lowest index):
   of the leaving exemplars and stays still in all of the staying ones that were still at the
   deciding sensor. So each can tell the other's instances apart from then on;
 - the new concept's center is its exemplars' mean over its dimensions (where no exemplar reaches,
-  the old center on the old dimensions, the nearest known value on the new ones), its ``mu`` and
-  ``sigma`` the mean and variance of its exemplars' pairwise mean distances (as a discovery's
-  are, Algorithm 2), ``n`` the number of its exemplars, and it takes their occurrences;
+  the old center on the old dimensions, the nearest known value on the new ones), ``n`` the
+  number of its exemplars, and it takes their occurrences. Its ``mu`` and ``sigma``
+  (``mu="center"``, the default since session 25) are the mean and variance of its exemplars'
+  mean distances to that center, as accommodation keeps them (Eqs. 4-8); with ``mu="pairs"``
+  (the rule of sessions 18-24) the mean and variance of their pairwise mean distances, as a
+  discovery's are (Algorithm 2). Two instances sit about twice as far apart as each sits from
+  their mean, so "pairs" gave the new concepts a large ``mu``: the t-test against it passes
+  more encounters of other kinds, and such concepts grew impure (docs/learner.md, session 25);
 - the old concept keeps its center on its old dimensions (the mean of all its instances), takes
   its staying exemplars' mean on the new ones, adds their mean distance there to ``mu``, and
   gives up the leaving instances' count and occurrences.
@@ -34,7 +39,8 @@ instance; a concept without them never splits.
 
 ``LearnerConfig.split`` (default off) turns it on, ``split_min`` (default 3) is ``min_group``,
 ``split_active`` and ``split_still`` (0.1 and 0.02) the two levels, ``split_depth`` (default
-None) the depth; docs/learner.md has the measured effect.
+None) the depth, ``split_mu`` (default "center") the new concept's statistics; docs/learner.md
+has the measured effect.
 """
 
 from __future__ import annotations
@@ -45,9 +51,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from smcl.concept import Concept
+from smcl.errors import InputError
 from smcl.matching import resample
 
-__all__ = ["SplitPlan", "plan_split", "split"]
+__all__ = ["MU_RULES", "SplitPlan", "plan_split", "split"]
+
+MU_RULES = ("center", "pairs")  # how a split's new concept takes its mu and sigma
 
 
 @dataclass(frozen=True)
@@ -156,8 +165,15 @@ def _distance(x: np.ndarray, y: np.ndarray) -> float:
     return float(d.mean()) if d.size else float("nan")
 
 
-def split(concept: Concept, plan: SplitPlan, *, new_id: int, born: int) -> Concept:
-    """Split `concept` by `plan`: change it in place and return the new concept."""
+def split(concept: Concept, plan: SplitPlan, *, new_id: int, born: int,
+          mu: str = "center") -> Concept:
+    """Split `concept` by `plan`: change it in place and return the new concept.
+
+    `mu`: ``"center"`` (default), the new concept's ``mu`` and ``sigma`` from its instances'
+    distances to its center; ``"pairs"``, from their pairwise distances (the module docstring).
+    """
+    if mu not in MU_RULES:
+        raise InputError(f"mu must be one of {MU_RULES}, got {mu!r}")
     placed = [_placed(concept, i) for i in range(len(concept.exemplars))]
     dims = tuple(sorted(set(concept.dims) | set(plan.dims)))
     old = [dims.index(d) for d in concept.dims]
@@ -171,13 +187,16 @@ def split(concept: Concept, plan: SplitPlan, *, new_id: int, born: int) -> Conce
     fallback = np.full((concept.length, len(dims)), np.nan)
     fallback[:, old] = concept.center
     center = _fill(_mean(inst), fallback)
-    pairs = [_distance(inst[a], inst[b]) for a in range(len(go)) for b in range(a + 1, len(go))]
-    pairs = np.array([p for p in pairs if np.isfinite(p)])
+    if mu == "center":
+        gaps = [_distance(inst[a], center) for a in range(len(go))]
+    else:
+        gaps = [_distance(inst[a], inst[b]) for a in range(len(go)) for b in range(a + 1, len(go))]
+    gaps = np.array([g for g in gaps if np.isfinite(g)])
     spans = {concept.exemplar_spans[i] for i in go}
     child = Concept(
         id=new_id, center=center, dims=dims,
-        mu=float(pairs.mean()) if pairs.size else concept.mu,
-        sigma=float(pairs.var()) if pairs.size else concept.sigma,
+        mu=float(gaps.mean()) if gaps.size else concept.mu,
+        sigma=float(gaps.var()) if gaps.size else concept.sigma,
         n=len(go), kind=concept.kind,
         occurrences=[o for o in concept.occurrences if o in spans],
         born=born, constant_dims=concept.constant_dims,

@@ -106,9 +106,12 @@ def test_short_protocol_learns_labelled_concepts_and_scores_recognition(learned,
     assert (protocol["split"], protocol["split_active"]) == (lc.split, lc.split_active)
     assert "split: False" in table and "exemplars a side" not in table
     shown = copy.deepcopy(result)
+    assert protocol["split_mu"] == lc.split_mu
     shown["protocol"].update(split=True, split_min=4, split_active=0.3, split_depth=2)
-    assert "split: True (from 4 exemplars a side, moving from 0.3, depth 2)" in \
-        experiment.format_table(shown)
+    assert "split: True (from 4 exemplars a side, moving from 0.3, depth 2, mu from center)" \
+        in experiment.format_table(shown)
+    del shown["protocol"]["split_mu"]  # runs before session 25: their splits' mu from pairs
+    assert "depth 2, mu from pairs)" in experiment.format_table(shown)
     # what the session met, from its ground truth: its interactions per type
     met = interactions(learned[1].kinds, learned[1].things, learned[1].in_range,
                        corner_steps=CFG.corner_steps)
@@ -509,11 +512,14 @@ def test_split_flags_reach_the_learner_config():
     parser = argparse.ArgumentParser()
     experiment.add_arguments(parser)
     default = experiment.config_from_args(parser.parse_args([])).learner
-    assert (default.split, default.split_min, default.split_active, default.split_depth) == (
-        False, LearnerConfig().split_min, LearnerConfig().split_active, None)
+    assert (default.split, default.split_min, default.split_active, default.split_depth,
+            default.split_mu) == (False, LearnerConfig().split_min,
+                                  LearnerConfig().split_active, None, "center")
     cfg = experiment.config_from_args(parser.parse_args(
-        ["--split", "--split-min", "4", "--split-active", "0.3", "--split-depth", "2"])).learner
-    assert (cfg.split, cfg.split_min, cfg.split_active, cfg.split_depth) == (True, 4, 0.3, 2)
+        ["--split", "--split-min", "4", "--split-active", "0.3", "--split-depth", "2",
+         "--split-mu", "pairs"])).learner
+    assert (cfg.split, cfg.split_min, cfg.split_active, cfg.split_depth, cfg.split_mu) == (
+        True, 4, 0.3, 2, "pairs")
     with pytest.raises(ConfigError, match="split-active"):
         experiment.config_from_args(parser.parse_args(["--split", "--split-active", "-1"]))
 

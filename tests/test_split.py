@@ -58,9 +58,25 @@ def test_exemplars_that_light_a_foreign_sensor_leave_with_a_new_concept():
     # the old concept keeps its own center on its old dimensions
     assert np.array_equal(c.center[:, [1, 3, 4]],
                           np.column_stack([np.full(L, 0.5), np.full(L, 0.4), np.full(L, 0.5)]))
-    # the new one's mu is its instances' pairwise distance, as a discovery's
+    # the new one's mu is its instances' mean distance to its center (their mean), as
+    # accommodation keeps it; with mu="pairs" their pairwise distance, as a discovery's
     a, b = (e[M:M + L][:, list(child.dims)] for e in child.exemplars)
-    assert child.mu == pytest.approx(float(np.mean(np.sum((a - b) ** 2, axis=1))))
+    assert np.allclose(child.center, (a + b) / 2)
+    to_center = [float(np.mean(np.sum((x - child.center) ** 2, axis=1))) for x in (a, b)]
+    assert child.mu == pytest.approx(np.mean(to_center))
+    assert child.sigma == pytest.approx(np.var(to_center))
+    c2 = _concept([True, False, True, False, False])
+    paired = split(c2, plan_split(c2, 8, active=0.1, still=0.02, min_group=2), new_id=9,
+                   born=5000, mu="pairs")
+    pair = float(np.mean(np.sum((a - b) ** 2, axis=1)))
+    assert paired.mu == pytest.approx(pair) and paired.sigma == 0.0
+    # two instances sit four times as far from each other (squared) as each from their mean
+    assert child.mu == pytest.approx(pair / 4)
+    # the rest of the split is the same either way
+    assert np.array_equal(paired.center, child.center) and paired.dims == child.dims
+    assert c2.mu == c.mu and np.array_equal(c2.center, c.center)
+    with pytest.raises(InputError, match="mu must be one of"):
+        split(_concept([True, False, True, False, False]), plan, new_id=9, born=0, mu="mean")
 
 
 def test_no_split_without_two_on_each_side_or_without_places():
@@ -110,7 +126,7 @@ def test_split_concepts_survive_a_save_and_load(tmp_path):
 
 @pytest.mark.parametrize("field, value", [("split", 1), ("split_min", 0),
                                           ("split_active", -1.0), ("split_still", 0.5),
-                                          ("split_depth", 0)])
+                                          ("split_depth", 0), ("split_mu", "mean")])
 def test_bad_split_settings_are_refused(field, value):
     with pytest.raises(ConfigError, match=field):
         LearnerConfig(**{field: value})
@@ -160,3 +176,20 @@ def test_the_learner_splits_a_concept_and_each_half_keeps_its_own_instances():
             assert start <= s < t1 and np.array_equal(ex[s - start:min(len(ex), t1 - start)],
                                                       X[s:min(start + len(ex), t1)])
 
+
+
+@pytest.mark.parametrize("rule", ["center", "pairs"])
+def test_the_learner_gives_its_splits_the_configured_mu_rule(rule, monkeypatch):
+    import smcl.learner
+
+    seen = []
+
+    def spy(concept, plan, **kw):
+        seen.append(kw["mu"])
+        return split(concept, plan, **kw)
+
+    monkeypatch.setattr(smcl.learner, "split", spy)
+    learner = ConceptLearner(LearnerConfig(l_min=40, split=True, split_min=2, split_mu=rule))
+    learner.load_long_term([_concept([True, False, True, False, False])])
+    learner._split(learner.long_term[0], 0, 0, "long")
+    assert seen == [rule] and learner.stats["splits"] == 1 and len(learner.long_term) == 2
