@@ -24,9 +24,10 @@ the most even split decides; ties go to the lowest index):
   (``mu="center"``, the default since session 25) are the mean and variance of its exemplars'
   mean distances to that center, as accommodation keeps them (Eqs. 4-8); with ``mu="pairs"``
   (the rule of sessions 18-24) the mean and variance of their pairwise mean distances, as a
-  discovery's are (Algorithm 2). Two instances sit about twice as far apart as each sits from
-  their mean, so "pairs" gave the new concepts a large ``mu``: the t-test against it passes
-  more encounters of other kinds, and such concepts grew impure (docs/learner.md, session 25);
+  discovery's are (Algorithm 2). Over ``k`` instances the mean pairwise distance is
+  ``2k / (k - 1)`` times the mean distance to their mean (3 for three), so "pairs" gave the new
+  concepts a ``mu`` about three times their parent's: the t-test against it passes encounters
+  of other kinds, and such concepts grew impure (docs/learner.md, session 25);
 - the old concept keeps its center on its old dimensions (the mean of all its instances), takes
   its staying exemplars' mean on the new ones, adds their mean distance there to ``mu``, and
   gives up the leaving instances' count and occurrences.
