@@ -149,6 +149,8 @@ class ExperimentConfig:
     workers : int
         Processes for independent sessions (default: the machine's cores, at most 2 here).
     learner : LearnerConfig
+        The learner; by default ``LearnerConfig(split=True)``: the protocol's concepts split
+        (`smcl.split`, since session 25), the learner of ``smcl run`` and ``smcl learn`` does not.
     behavior : ConceptBehaviorConfig
     world : WorldConfig or None
     """
@@ -173,7 +175,7 @@ class ExperimentConfig:
     consolidate_skip_parts: bool = False
     save_dir: str | None = None
     workers: int = field(default_factory=lambda: max(1, min(2, os.cpu_count() or 1)))
-    learner: LearnerConfig = field(default_factory=LearnerConfig)
+    learner: LearnerConfig = field(default_factory=lambda: LearnerConfig(split=True))
     behavior: ConceptBehaviorConfig = field(default_factory=ConceptBehaviorConfig)
     world: WorldConfig | None = None
 
@@ -949,8 +951,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--split", action=argparse.BooleanOptionalAction,
                         default=d.learner.split,
                         help="a concept whose exemplars move on a sensor it lacks in some and "
-                             "stay still there in others splits in two (smcl.split); "
-                             "--no-split: the paper's concepts never split")
+                             "stay still there in others splits in two (smcl.split; the "
+                             "default since session 25); --no-split: the paper's concepts "
+                             "never split")
     parser.add_argument("--split-min", type=int, default=d.learner.split_min, metavar="N",
                         help="with --split: exemplars needed on each side of a split")
     parser.add_argument("--split-active", type=float, default=d.learner.split_active,

@@ -512,9 +512,12 @@ def test_split_flags_reach_the_learner_config():
     parser = argparse.ArgumentParser()
     experiment.add_arguments(parser)
     default = experiment.config_from_args(parser.parse_args([])).learner
+    # the protocol's concepts split (since session 25); the learner's own default does not
     assert (default.split, default.split_min, default.split_active, default.split_depth,
-            default.split_mu) == (False, LearnerConfig().split_min,
+            default.split_mu) == (True, LearnerConfig().split_min,
                                   LearnerConfig().split_active, None, "center")
+    assert ExperimentConfig().learner.split is True and LearnerConfig().split is False
+    assert experiment.config_from_args(parser.parse_args(["--no-split"])).learner.split is False
     cfg = experiment.config_from_args(parser.parse_args(
         ["--split", "--split-min", "4", "--split-active", "0.3", "--split-depth", "2",
          "--split-mu", "pairs"])).learner
