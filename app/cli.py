@@ -111,6 +111,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--concepts-out", metavar="FILE", default=None,
                      help="save the long-term memory to FILE at the end (also when interrupted)")
     _add_consolidate(run, "at the end")
+    _add_split(run)
     run.add_argument("--record-stream", metavar="PATH", default=None,
                      help="write the sensorimotor stream to PATH (.npz or .csv) and its ground "
                           "truth beside it (PATH's stem + .truth + suffix)")
@@ -140,6 +141,7 @@ def _parser() -> argparse.ArgumentParser:
                        help="write a rerun recording of the signals, change scores, memories "
                             "and events")
     _add_consolidate(learn, "at the stream's end")
+    _add_split(learn)
     learn.add_argument("--json", metavar="PATH", default=None, help="write a summary to PATH")
     learn.add_argument("--quiet", action="store_true", help="no progress lines")
 
@@ -388,7 +390,7 @@ def _listening(url: str, timeout: float = 1.0) -> bool:
 
 def _make_learner(args: argparse.Namespace) -> Any:
     if args.no_learn:
-        for flag in ("concepts", "concepts_out", "consolidate"):
+        for flag in ("concepts", "concepts_out", "consolidate", "split"):
             if getattr(args, flag, None):
                 raise RunError(f"--{flag.replace('_', '-')} needs the learner; drop --no-learn")
         return None
@@ -401,7 +403,7 @@ def _make_learner(args: argparse.Namespace) -> Any:
         return None
     from smcl import LearnerConfig
 
-    learner = ConceptLearner(LearnerConfig())
+    learner = ConceptLearner(LearnerConfig(split=args.split))
     if args.concepts:
         _load_long_term(learner, args.concepts)
     return learner
@@ -439,6 +441,14 @@ def _add_consolidate(parser: argparse.ArgumentParser, when: str) -> None:
                         help=f"{when}, short-term concepts with at least N instances move to "
                              "long-term memory (default 0: none, the paper's; smcl experiment "
                              "consolidates at 2)")
+
+
+def _add_split(parser: argparse.ArgumentParser) -> None:
+    """Give `parser` the ``--split/--no-split`` flag of ``smcl run`` and ``smcl learn``."""
+    parser.add_argument("--split", action=argparse.BooleanOptionalAction, default=False,
+                        help="a concept whose exemplars move on a sensor it lacks in some and "
+                             "stay still there in others splits in two (smcl.split; default "
+                             "off, the paper's; smcl experiment splits by default)")
 
 
 def _check_consolidate(args: argparse.Namespace) -> None:
@@ -724,7 +734,8 @@ def learn(args: argparse.Namespace) -> int:
                        f"column, got {stream.n_sensors} sensors and {stream.n_motors} motors "
                        f"(columns {list(stream.columns)})")
     kwargs = {} if args.l_min is None else {"l_min": args.l_min}
-    config = LearnerConfig(n_sensors=stream.n_sensors, n_motors=stream.n_motors, **kwargs)
+    config = LearnerConfig(n_sensors=stream.n_sensors, n_motors=stream.n_motors,
+                           split=args.split, **kwargs)
     if args.l_min is not None and config.window_length > len(stream):
         raise RunError(f"--l-min {args.l_min}: the window around a change point would be "
                        f"{config.window_length} samples (2 x 10 x l_min), longer than the "

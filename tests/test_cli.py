@@ -233,6 +233,7 @@ def test_flags_that_cannot_work_say_why(tmp_path, monkeypatch, capsys):
         (["run", "--headless", "--speed", "0"], "--speed must be positive"),
         (["run", "--headless", "--consolidate", "-1"], "--consolidate must be an integer >= 0"),
         (["run", "--headless", "--no-learn", "--consolidate", "2"], "--no-learn"),
+        (["run", "--headless", "--no-learn", "--split"], "--split needs the learner"),
         (["view", "nothing.rrd"], "nothing.rrd"),
     ]
     for argv, message in cases:

@@ -76,6 +76,31 @@ def test_learn_from_saved_concepts_recognises_them(planted, learned, tmp_path):
     assert first <= {c["id"] for c in again["concepts"] if c["memory"] == "long_term"}
 
 
+def test_learn_split_reaches_the_learner(tmp_path):
+    # the stream of tests/test_split.py's learner test: one pattern, every other encounter from
+    # the 9th on also flashing sensor 0, which the concept found first does not hold
+    rng = np.random.default_rng(3)
+    t = np.arange(160)
+    rows = []
+    for k in range(24):
+        seg = np.zeros((160, 10))
+        seg[:, 2] = np.where((t > 40) & (t < 120), 0.5 + 0.2 * np.sin(t / 6), 0.0)
+        seg[:, 8] = np.where((t > 40) & (t < 120), 0.3, 0.6)
+        seg[:, 9] = 0.6
+        if k >= 8 and k % 2:
+            seg[:, 0] = 0.5 * np.exp(-0.5 * ((t - 80) / 5.0) ** 2)
+        rows.append(seg + 0.002 * rng.standard_normal(seg.shape))
+    write_stream(tmp_path / "s.csv", np.vstack(rows), n_sensors=8, hz=20.0)
+    got = {}
+    for flag in ("--split", "--no-split"):
+        assert main(["learn", str(tmp_path / "s.csv"), "--l-min", "40", "--quiet", flag,
+                     "--json", str(tmp_path / f"{flag}.json")]) == 0
+        got[flag] = json.loads((tmp_path / f"{flag}.json").read_text())
+    assert got["--split"]["stats"]["splits"] > 0
+    assert got["--split"]["events"].get("Split", 0) == got["--split"]["stats"]["splits"]
+    assert got["--no-split"]["stats"]["splits"] == 0 and "Split" not in got["--no-split"]["events"]
+
+
 def test_learn_consolidate_moves_what_short_term_memory_holds_at_the_end(planted, learned,
                                                                         tmp_path):
     out, summary, _ = learned
