@@ -198,26 +198,18 @@ def test_summary_is_strict_json():
 
 
 def test_notify_hands_events_between_steps_to_the_observers_that_take_them():
+    from conftest import QuietObserver
+
     from app.session import notify_observers
 
-    class Quiet:
-        def on_reset(self, session):
-            pass
-
-        def on_step(self, session, record, events):
-            pass
-
-        def on_close(self, session):
-            pass
-
-    class Taker(Quiet):
+    class Taker(QuietObserver):
         def __init__(self):
             self.got = []
 
         def on_events(self, session, events):
             self.got.append((session, list(events)))
 
-    class Other(Quiet):  # no on_events: skipped, not an error
+    class Other(QuietObserver):  # no on_events: skipped, not an error
         pass
 
     a, b = Taker(), Taker()

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from conftest import flashing_stream
 
 from smcl import ConceptLearner, LearnerConfig, Split
 from smcl.concept import Concept
@@ -133,20 +134,8 @@ def test_bad_split_settings_are_refused(field, value):
 
 
 def test_the_learner_splits_a_concept_and_each_half_keeps_its_own_instances():
-    # one pattern on sensor 2 and the wheels; from the 9th encounter on, every other one also
-    # flashes sensor 0, which the concept found on the first (dark) encounters does not hold
-    rng = np.random.default_rng(3)
-    rows = []
-    t = np.arange(160)
-    for k in range(24):
-        seg = np.zeros((160, D))
-        seg[:, 2] = np.where((t > 40) & (t < 120), 0.5 + 0.2 * np.sin(t / 6), 0.0)
-        seg[:, 8] = np.where((t > 40) & (t < 120), 0.3, 0.6)
-        seg[:, 9] = 0.6
-        if k >= 8 and k % 2:
-            seg[:, 0] = 0.5 * np.exp(-0.5 * ((t - 80) / 5.0) ** 2)
-        rows.append(seg + 0.002 * rng.standard_normal(seg.shape))
-    X = np.vstack(rows)
+    # one pattern; from the 9th encounter on every other one also flashes sensor 0 (conftest)
+    X = flashing_stream()
     flashes = lambda a, b: np.ptp(X[a:b, 0]) > 0.1  # noqa: E731
 
     plain = ConceptLearner(LearnerConfig(l_min=40))
