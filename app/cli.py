@@ -220,21 +220,36 @@ def main(argv: list[str] | None = None) -> int:
 # smcl run
 
 
+class _Requested:
+    """Which signal asked a run to stop (None: none yet), for `_interruptible`'s callers."""
+
+    def __init__(self) -> None:
+        self.signal: str | None = None
+
+    def __call__(self) -> str | None:
+        return self.signal
+
+
 @contextlib.contextmanager
-def _interruptible() -> Iterator[None]:
+def _interruptible() -> Iterator[_Requested]:
     """Turn SIGINT and SIGTERM into KeyboardInterrupt, so that a run always ends cleanly.
 
     SIGINT is set too because a process started in the background by a non-interactive shell
-    inherits it ignored, and Python then never raises KeyboardInterrupt for it.
+    inherits it ignored, and Python then never raises KeyboardInterrupt for it. The signal is
+    also recorded in the object yielded: Python swallows an exception raised where it cannot
+    propagate (an at-fork hook, as a process pool forks its workers, prints "Exception
+    ignored"), and a caller that checks the record between units of work stops anyway.
     """
+    requested = _Requested()
 
     def _raise(signum: int, frame: Any) -> None:
-        raise KeyboardInterrupt(signal.Signals(signum).name)
+        requested.signal = signal.Signals(signum).name
+        raise KeyboardInterrupt(requested.signal)
 
     held = (signal.SIGINT, signal.SIGTERM)
     previous = {s: signal.signal(s, _raise) for s in held}
     try:
-        yield
+        yield requested
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)
@@ -842,8 +857,8 @@ def experiment(args: argparse.Namespace) -> int:
     _check_output(args.save_concepts, "--save-concepts", directory=True)
     _check_output(args.save_dir, "--save", directory=True)
     try:
-        with _interruptible():
-            return experiment_main(args)
+        with _interruptible() as requested:
+            return experiment_main(args, stop=requested)
     except KeyboardInterrupt:
         where = (f"the concepts of the learning sessions finished so far are in "
                  f"{args.save_concepts}" if getattr(args, "save_concepts", None)

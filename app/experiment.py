@@ -549,8 +549,8 @@ class _Progress:
             self(f"evaluated session {future.result()['session']}")
 
 
-def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concepts_dir=None
-                   ) -> dict:
+def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concepts_dir=None,
+                   stop=None) -> dict:
     """Run the whole protocol and return the JSON-ready result.
 
     Parameters
@@ -561,6 +561,11 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
         Draw a progress bar on stderr.
     save_concepts_dir : path-like, optional
         Where each learning session saves its long-term memory (``session-NN.npz``).
+    stop : callable, optional
+        Asked between sessions (each learning session done, each evaluation collected); a
+        true answer (e.g. the name of a signal) stops the run with KeyboardInterrupt. ``smcl
+        experiment`` passes the signal its handler recorded, in case the KeyboardInterrupt
+        the handler raised was swallowed (`app.cli._interruptible`).
 
     Returns
     -------
@@ -585,7 +590,14 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
             else:
                 results = _learn_chain(cfg, learning)
             jobs, futures = [], []
+
+            def check() -> None:
+                why = stop() if stop is not None else None
+                if why:
+                    raise KeyboardInterrupt(why)
+
             for outcome in results:
+                check()
                 session = outcome.session
                 learned[session] = outcome
                 sim_seconds += outcome.summary["sim_seconds"]
@@ -604,15 +616,18 @@ def run_experiment(cfg: ExperimentConfig, *, progress: bool = True, save_concept
                                         min(session + cfg.learn_every, cfg.sessions + 1))]
                 if pool is not None:
                     for job in block:
-                        futures.append(pool.submit(_evaluate, job))
+                        futures.append(pool.submit(_evaluate, job))  # may fork a worker
                         futures[-1].add_done_callback(report.evaluated)
+                        check()
                 else:
                     jobs += block
             evals = (f.result() for f in as_completed(futures)) if pool is not None else map(
                 _evaluate, jobs)
             recognition, per_block = Recognition(), {}
             partial_over_full = contested = partial_higher = partial_clear = 0
+            check()
             for r in evals:
+                check()
                 recognition.merge(r["tally"])
                 per_block.setdefault(cfg.block_of(r["session"]), Recognition()).merge(r["tally"])
                 partial_over_full += r["partial_over_full"]
@@ -1096,12 +1111,13 @@ def _config_from_args(args) -> ExperimentConfig:
                             **kwargs)
 
 
-def main(args) -> int:
-    """Run ``smcl experiment`` with parsed flags; print the table."""
+def main(args, stop=None) -> int:
+    """Run ``smcl experiment`` with parsed flags; print the table. `stop`: as `run_experiment`."""
     cfg = config_from_args(args)
     if args.save_concepts:
         os.makedirs(args.save_concepts, exist_ok=True)
-    result = run_experiment(cfg, progress=not args.quiet, save_concepts_dir=args.save_concepts)
+    result = run_experiment(cfg, progress=not args.quiet, save_concepts_dir=args.save_concepts,
+                            stop=stop)
     print(format_table(result))
     if args.json:
         try:

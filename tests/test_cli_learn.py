@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import SMCL, smcl_env
+from conftest import SMCL, flashing_stream, smcl_env
 
 from app.cli import main
 from app.streams import read_stream, read_truth, truth_path, write_stream
@@ -77,20 +77,8 @@ def test_learn_from_saved_concepts_recognises_them(planted, learned, tmp_path):
 
 
 def test_learn_split_reaches_the_learner(tmp_path):
-    # the stream of tests/test_split.py's learner test: one pattern, every other encounter from
-    # the 9th on also flashing sensor 0, which the concept found first does not hold
-    rng = np.random.default_rng(3)
-    t = np.arange(160)
-    rows = []
-    for k in range(24):
-        seg = np.zeros((160, 10))
-        seg[:, 2] = np.where((t > 40) & (t < 120), 0.5 + 0.2 * np.sin(t / 6), 0.0)
-        seg[:, 8] = np.where((t > 40) & (t < 120), 0.3, 0.6)
-        seg[:, 9] = 0.6
-        if k >= 8 and k % 2:
-            seg[:, 0] = 0.5 * np.exp(-0.5 * ((t - 80) / 5.0) ** 2)
-        rows.append(seg + 0.002 * rng.standard_normal(seg.shape))
-    write_stream(tmp_path / "s.csv", np.vstack(rows), n_sensors=8, hz=20.0)
+    # the stream of tests/test_split.py's learner test, whose concept splits on sensor 0
+    write_stream(tmp_path / "s.csv", flashing_stream(), n_sensors=8, hz=20.0)
     got = {}
     for flag in ("--split", "--no-split"):
         assert main(["learn", str(tmp_path / "s.csv"), "--l-min", "40", "--quiet", flag,
@@ -325,13 +313,11 @@ def test_a_recorded_session_learns_the_same_offline(tmp_path):
     assert offline["concepts"] == run["concepts"]
 
 
-def test_a_signal_to_a_parallel_experiment_cancels_the_sessions_not_started(tmp_path):
-    # learning session 1 done, its nine evaluation sessions queued for two workers: the signal
-    # lands while the first of them run; the rest must not start (they once all ran first)
-    proc = subprocess.Popen(
-        [*SMCL, "experiment", "--sessions", "20", "--learn-every", "10", "--minutes", "2",
-         "--workers", "2", "--quiet", "--save-concepts", "lm", "--save", "rec"],
-        cwd=tmp_path, env=smcl_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+def _interrupt_experiment(tmp_path, args: list[str]) -> tuple[int, str]:
+    """Run ``smcl experiment ARGS`` (with ``--save-concepts lm``) in `tmp_path`, SIGTERM it as
+    soon as learning session 1's concepts are saved; return its exit code and stderr."""
+    proc = subprocess.Popen([*SMCL, "experiment", *args], cwd=tmp_path, env=smcl_env(),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 180
         while not (tmp_path / "lm" / "session-01.npz").exists() and time.monotonic() < deadline:
@@ -340,7 +326,16 @@ def test_a_signal_to_a_parallel_experiment_cancels_the_sessions_not_started(tmp_
         _, err = proc.communicate(timeout=180)
     finally:
         proc.kill()
-    assert proc.returncode == 130, err
+    return proc.returncode, err
+
+
+def test_a_signal_to_a_parallel_experiment_cancels_the_sessions_not_started(tmp_path):
+    # learning session 1 done, its nine evaluation sessions queued for two workers: the signal
+    # lands while the first of them run; the rest must not start (they once all ran first)
+    code, err = _interrupt_experiment(
+        tmp_path, ["--sessions", "20", "--learn-every", "10", "--minutes", "2", "--workers", "2",
+                   "--quiet", "--save-concepts", "lm", "--save", "rec"])
+    assert code == 130, err
     assert "smcl experiment: interrupted" in err
     assert [p.name for p in (tmp_path / "lm").glob("session-*.npz")] == ["session-01.npz"]
     started = sorted(p.name for p in (tmp_path / "rec").glob("session-*.rrd"))
@@ -350,19 +345,10 @@ def test_a_signal_to_a_parallel_experiment_cancels_the_sessions_not_started(tmp_
 
 
 def test_a_signal_mid_experiment_keeps_the_finished_sessions_concepts(tmp_path):
-    proc = subprocess.Popen(
-        [*SMCL, "experiment", "--sessions", "20", "--learn-every", "1", "--minutes", "2",
-         "--workers", "1", "--quiet", "--save-concepts", "lm"],
-        cwd=tmp_path, env=smcl_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        deadline = time.monotonic() + 120
-        while not (tmp_path / "lm" / "session-01.npz").exists() and time.monotonic() < deadline:
-            time.sleep(0.1)
-        proc.send_signal(signal.SIGTERM)
-        _, err = proc.communicate(timeout=120)
-    finally:
-        proc.kill()
-    assert proc.returncode == 130, err
+    code, err = _interrupt_experiment(
+        tmp_path, ["--sessions", "20", "--learn-every", "1", "--minutes", "2", "--workers", "1",
+                   "--quiet", "--save-concepts", "lm"])
+    assert code == 130, err
     assert "smcl experiment: interrupted; the concepts of the learning sessions finished so " \
            "far are in lm" in err
     saved = sorted(p.name for p in (tmp_path / "lm").glob("session-*.npz"))

@@ -564,18 +564,11 @@ def test_consolidation_at_the_end_of_a_learning_session_moves_short_term_concept
     short = [(c.id, c.n) for c in plain.short_term]
     assert short, "nothing left in short-term memory: the comparison is empty"
 
-    class Probe:
+    from conftest import QuietObserver
+
+    class Probe(QuietObserver):
         def __init__(self):
             self.calls = []
-
-        def on_reset(self, session):
-            pass
-
-        def on_step(self, session, record, events):
-            pass
-
-        def on_close(self, session):
-            pass
 
         def on_events(self, session, events):
             self.calls.append((session.step_count, list(events)))
@@ -652,3 +645,29 @@ def test_consolidation_can_leave_the_parts_of_long_term_concepts_in_short_term_m
     result = run_experiment(replace(skip, sessions=1, minutes=0.5), progress=False)
     assert result["protocol"]["consolidate_skip_parts"] is True
     assert "consolidate: 2 (not parts of long-term concepts)" in experiment.format_table(result)
+
+
+def test_a_stop_request_ends_the_run_between_sessions_even_if_its_interrupt_was_lost():
+    """`stop` is asked between sessions: a signal whose KeyboardInterrupt Python swallowed
+    (raised inside an at-fork hook as the pool forks a worker) still stops the run."""
+    import os
+    import signal
+    from dataclasses import replace
+
+    from app.cli import _interruptible
+
+    with pytest.raises(KeyboardInterrupt), _interruptible() as requested:
+        assert requested() is None
+        os.kill(os.getpid(), signal.SIGTERM)  # the handler runs before the next line
+    assert requested() == "SIGTERM"
+
+    asked = []
+
+    def stop():
+        asked.append(True)
+        return "SIGTERM"  # as if the handler had recorded it and its exception was lost
+
+    with pytest.raises(KeyboardInterrupt, match="SIGTERM"):
+        experiment.run_experiment(replace(CFG, sessions=4, learn_every=2, minutes=1),
+                                  progress=False, stop=stop)
+    assert len(asked) == 1  # asked once learning session 1 was done; nothing evaluated
