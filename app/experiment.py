@@ -63,7 +63,7 @@ from smcl.concept_behavior import (
     distance_of,
     recognise,
 )
-from smcl.config import EXPLAINED_RULES, LearnerConfig
+from smcl.config import EXPLAINED_RULES, SPLIT_MU_RULES, LearnerConfig
 from smcl.distance import one_blas_thread
 from smcl.errors import ConfigError
 from smcl.learner import ConceptLearner
@@ -978,7 +978,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--split-depth", type=int, default=d.learner.split_depth, metavar="N",
                         help="with --split: a concept that N splits made splits no more "
                              "(default: no limit)")
-    parser.add_argument("--split-mu", choices=("center", "pairs"), default=d.learner.split_mu,
+    parser.add_argument("--split-mu", choices=SPLIT_MU_RULES, default=d.learner.split_mu,
                         help="with --split: the new concept's mu from its instances' distances "
                              "to its center (center, default) or to each other (pairs, the "
                              "rule of sessions 18-24)")

@@ -15,6 +15,7 @@ from smcl.errors import ConfigError
 
 # the rules of ``LearnerConfig.explained``, the default first
 EXPLAINED_RULES = ("stretch", "dimensions", "none")
+SPLIT_MU_RULES = ("center", "pairs")  # how a split's new concept takes its mu (smcl.split)
 
 
 @dataclass(frozen=True)
@@ -469,8 +470,8 @@ class LearnerConfig:
             raise ConfigError(
                 f"split_depth must be an integer >= 1 or None, got {self.split_depth!r}"
             )
-        if self.split_mu not in ("center", "pairs"):
-            raise ConfigError(f"split_mu must be 'center' or 'pairs', got {self.split_mu!r}")
+        if self.split_mu not in SPLIT_MU_RULES:
+            raise ConfigError(f"split_mu must be one of {SPLIT_MU_RULES}, got {self.split_mu!r}")
         if not self.split_still < self.split_active:
             raise ConfigError(
                 f"split_still ({self.split_still}) must be below split_active "

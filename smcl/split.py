@@ -52,12 +52,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from smcl.concept import Concept
+from smcl.config import SPLIT_MU_RULES
 from smcl.errors import InputError
 from smcl.matching import resample
 
 __all__ = ["MU_RULES", "SplitPlan", "plan_split", "split"]
 
-MU_RULES = ("center", "pairs")  # how a split's new concept takes its mu and sigma
+MU_RULES = SPLIT_MU_RULES  # how a split's new concept takes its mu and sigma
 
 
 @dataclass(frozen=True)
